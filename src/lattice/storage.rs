@@ -1,0 +1,179 @@
+//! Scalar fields on a box of lattice points, stored as the lattice's cubic sub-grids
+//! (cosets): CC one array, BCC two interleaved cubic grids, FCC four. Each coset is a
+//! dense x-fastest array of exactly the coset's points inside the box, and the cosets are
+//! stored one after another in the order of `LatticeKind::cosets`, so a grid of `T`
+//! costs exactly `size_of::<T>()` bytes per sample (4 bytes for f32) plus a few words.
+
+use super::{LatticeError, LatticeKind};
+
+/// One cubic sub-grid: points first + stride·(i, j, k), i < dims[0], …
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Coset {
+    pub first: [i64; 3],
+    pub dims: [usize; 3],
+    pub base: usize,
+}
+
+/// Which lattice points a grid holds (all points p with lo ≤ p ≤ hi per axis) and where.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LatticeLayout {
+    kind: LatticeKind,
+    lo: [i64; 3],
+    hi: [i64; 3],
+    cosets: Vec<Coset>,
+    len: usize,
+}
+
+impl LatticeLayout {
+    /// The layout of all lattice points in the integer box [lo, hi] (inclusive).
+    pub fn new(kind: LatticeKind, lo: [i64; 3], hi: [i64; 3]) -> Result<Self, LatticeError> {
+        if (0..3).any(|a| lo[a] > hi[a]) {
+            return Err(LatticeError::EmptyBox { lo, hi });
+        }
+        let stride = kind.coset_stride();
+        let mut cosets = Vec::with_capacity(kind.cosets().len());
+        let mut base = 0usize;
+        for off in kind.cosets() {
+            let mut first = [0; 3];
+            let mut dims = [0usize; 3];
+            for a in 0..3 {
+                first[a] = lo[a] + (off[a] - lo[a]).rem_euclid(stride);
+                dims[a] = if first[a] > hi[a] {
+                    0
+                } else {
+                    ((hi[a] - first[a]) / stride + 1) as usize
+                };
+            }
+            cosets.push(Coset { first, dims, base });
+            base += dims[0] * dims[1] * dims[2];
+        }
+        Ok(LatticeLayout { kind, lo, hi, cosets, len: base })
+    }
+
+    pub fn kind(&self) -> LatticeKind {
+        self.kind
+    }
+
+    /// Lowest corner of the box, in lattice units.
+    pub fn lo(&self) -> [i64; 3] {
+        self.lo
+    }
+
+    /// Highest corner of the box, in lattice units.
+    pub fn hi(&self) -> [i64; 3] {
+        self.hi
+    }
+
+    pub fn cosets(&self) -> &[Coset] {
+        &self.cosets
+    }
+
+    /// Number of lattice points held.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    pub fn contains(&self, p: [i64; 3]) -> bool {
+        (0..3).all(|a| self.lo[a] <= p[a] && p[a] <= self.hi[a]) && self.kind.contains(p)
+    }
+
+    /// Storage index of lattice point `p`, or None when p is outside the box (or not a
+    /// point of this lattice). O(1): a parity test, shifts and one multiply-add per axis.
+    #[inline]
+    pub fn index(&self, p: [i64; 3]) -> Option<usize> {
+        if !self.contains(p) {
+            return None;
+        }
+        let c = &self.cosets[self.kind.coset_of(p)];
+        let shift = (self.kind.coset_stride() == 2) as u32;
+        let i = ((p[0] - c.first[0]) >> shift) as usize;
+        let j = ((p[1] - c.first[1]) >> shift) as usize;
+        let k = ((p[2] - c.first[2]) >> shift) as usize;
+        Some(c.base + (k * c.dims[1] + j) * c.dims[0] + i)
+    }
+
+    /// The lattice point stored at `index` (< len).
+    pub fn point(&self, index: usize) -> [i64; 3] {
+        let c = self
+            .cosets
+            .iter()
+            .rev()
+            .find(|c| c.base <= index)
+            .expect("index below the first coset base");
+        let local = index - c.base;
+        let (i, rest) = (local % c.dims[0], local / c.dims[0]);
+        let (j, k) = (rest % c.dims[1], rest / c.dims[1]);
+        let s = self.kind.coset_stride();
+        [
+            c.first[0] + s * i as i64,
+            c.first[1] + s * j as i64,
+            c.first[2] + s * k as i64,
+        ]
+    }
+
+    /// Storage index of the face neighbour p + n of the point at `index`, if it is held.
+    pub fn neighbour_index(&self, p: [i64; 3], face: usize) -> Option<usize> {
+        let n = self.kind.faces()[face];
+        self.index([p[0] + n[0], p[1] + n[1], p[2] + n[2]])
+    }
+}
+
+/// A value of type `T` at every lattice point of a layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LatticeGrid<T> {
+    layout: LatticeLayout,
+    data: Vec<T>,
+}
+
+impl<T> LatticeGrid<T> {
+    /// Wraps values given in storage order; `data.len()` must equal `layout.len()`.
+    pub fn from_vec(layout: LatticeLayout, data: Vec<T>) -> Option<Self> {
+        (data.len() == layout.len()).then_some(LatticeGrid { layout, data })
+    }
+
+    /// Fills the grid from a function of the lattice point, in parallel.
+    pub fn from_fn<F>(layout: LatticeLayout, f: F) -> Self
+    where
+        T: Send,
+        F: Fn([i64; 3]) -> T + Sync,
+    {
+        use rayon::prelude::*;
+        let data = (0..layout.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|i| f(layout.point(i)))
+            .collect();
+        LatticeGrid { layout, data }
+    }
+
+    pub fn layout(&self) -> &LatticeLayout {
+        &self.layout
+    }
+
+    pub fn data(&self) -> &[T] {
+        &self.data
+    }
+
+    pub fn data_mut(&mut self) -> &mut [T] {
+        &mut self.data
+    }
+
+    pub fn into_data(self) -> Vec<T> {
+        self.data
+    }
+
+    /// The value at lattice point `p`, None outside the box.
+    #[inline]
+    pub fn get(&self, p: [i64; 3]) -> Option<&T> {
+        self.layout.index(p).map(|i| &self.data[i])
+    }
+
+    /// Bytes of sample storage (excluding the constant-size layout).
+    pub fn bytes(&self) -> usize {
+        self.data.len() * std::mem::size_of::<T>()
+    }
+}

@@ -1,0 +1,7 @@
+//! latticeray: ray casting of volumes sampled on BCC and FCC lattices, after Ibáñez,
+//! Hamitouche and Roux, "Ray-tracing and 3D objects representation in the BCC and FCC
+//! grids". The modules follow the pipeline and depend only on the ones before them:
+//! `lattice` → `volume` → `surface` → `render` → `job` → `server`.
+
+pub mod lattice;
+pub mod volume;

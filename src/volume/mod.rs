@@ -1,0 +1,13 @@
+//! Volumes: cubic input grids (ingest), analytic synthetic fields, and resampling onto a
+//! lattice with a cubic B-spline. Depends on `lattice` only.
+
+pub mod bspline;
+mod cubic;
+mod error;
+pub mod ingest;
+mod lattice_volume;
+pub mod synthetic;
+
+pub use cubic::CubicVolume;
+pub use error::VolumeError;
+pub use lattice_volume::LatticeVolume;
