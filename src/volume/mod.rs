@@ -6,6 +6,7 @@ mod cubic;
 mod error;
 pub mod ingest;
 mod lattice_volume;
+pub mod placement;
 pub mod synthetic;
 
 pub use cubic::CubicVolume;
