@@ -1,1 +1,105 @@
-fn main() {}
+//! The `latticeray` command line: a thin layer over the library.
+
+use std::io::Write;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use latticeray::lattice::{trace_segment, Lattice, LatticeKind, Tracer};
+
+#[derive(Parser)]
+#[command(
+    name = "latticeray",
+    version,
+    about = "Ray casting of BCC and FCC lattice volumes"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print the lattice points a line visits, one JSON line {"x": [wx, wy, wz]} each.
+    Trace {
+        /// cc, bcc or fcc.
+        #[arg(long)]
+        lattice: LatticeKind,
+        /// Start point in world coordinates, X,Y,Z.
+        #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+        from: [f64; 3],
+        /// End point in world coordinates, X,Y,Z.
+        #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+        to: [f64; 3],
+        /// Cube side a of the lattice (its origin is at world 0).
+        #[arg(long, default_value_t = 1.0)]
+        spacing: f64,
+        /// The exact Voronoi cell walk instead of the paper's line.
+        #[arg(long)]
+        walk: bool,
+    },
+}
+
+fn parse_point(s: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let values: Result<Vec<f64>, _> = parts.iter().map(|p| p.parse::<f64>()).collect();
+    match values {
+        Ok(v) if v.len() == 3 => Ok([v[0], v[1], v[2]]),
+        _ => Err(format!("expected three numbers X,Y,Z, got '{s}'")),
+    }
+}
+
+fn trace(
+    kind: LatticeKind,
+    from: [f64; 3],
+    to: [f64; 3],
+    spacing: f64,
+    walk: bool,
+) -> Result<(), String> {
+    let lattice = Lattice::new(kind, spacing, [0.0; 3]).map_err(|e| e.to_string())?;
+    let tracer = if walk { Tracer::Walk } else { Tracer::Line };
+    let points = trace_segment(
+        kind,
+        lattice.to_lattice(from),
+        lattice.to_lattice(to),
+        tracer,
+    )
+    .map_err(|e| e.to_string())?;
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    for p in points {
+        let line = serde_json::json!({ "x": lattice.point_to_world(p.point) });
+        if let Err(e) = writeln!(out, "{line}") {
+            return broken_pipe_is_fine(e);
+        }
+    }
+    out.flush().or_else(broken_pipe_is_fine)
+}
+
+/// A reader that stops early (`| head`) is not an error.
+fn broken_pipe_is_fine(e: std::io::Error) -> Result<(), String> {
+    if e.kind() == std::io::ErrorKind::BrokenPipe {
+        Ok(())
+    } else {
+        Err(format!("cannot write the output: {e}"))
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Trace {
+            lattice,
+            from,
+            to,
+            spacing,
+            walk,
+        } => trace(lattice, from, to, spacing, walk),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(msg) => {
+            eprintln!("latticeray: {msg}");
+            ExitCode::FAILURE
+        }
+    }
+}

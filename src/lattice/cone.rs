@@ -65,8 +65,18 @@ pub fn decompose(kind: LatticeKind, d: [f64; 3]) -> ConeDecomposition {
             // q is one of the two other axes: index 0 or 1 among them.
             let q_rank = if q == (p + 1) % 3 { 0 } else { 1 };
             let id = ((p * 2 + q_rank) * 4 + ((s[p] < 0) as usize) * 2 + (s[q] < 0) as usize) as u8;
-            let coeffs = [(m[p] - m[q]) / 2.0, (m[q] + d[r]) / 2.0, (m[q] - d[r]) / 2.0];
-            (Cone { id, steps: [a_vec, b_vec, c_vec] }, coeffs)
+            let coeffs = [
+                (m[p] - m[q]) / 2.0,
+                (m[q] + d[r]) / 2.0,
+                (m[q] - d[r]) / 2.0,
+            ];
+            (
+                Cone {
+                    id,
+                    steps: [a_vec, b_vec, c_vec],
+                },
+                coeffs,
+            )
         }
         LatticeKind::Fcc => {
             let [p, _, _] = sorted_axes(d);
@@ -78,7 +88,11 @@ pub fn decompose(kind: LatticeKind, d: [f64; 3]) -> ConeDecomposition {
             if m[p] >= m[q] + m[r] {
                 // Axis cone: the four-face vertex ±e_p, split along one diagonal by the sign of d_r.
                 let ep = unit(p, s[p]);
-                let steps = [add(ep, unit(q, 1)), add(ep, unit(q, -1)), add(ep, unit(r, s[r]))];
+                let steps = [
+                    add(ep, unit(q, 1)),
+                    add(ep, unit(q, -1)),
+                    add(ep, unit(r, s[r])),
+                ];
                 let id = (8 + p * 4 + ((s[p] < 0) as usize) * 2 + (s[r] < 0) as usize) as u8;
                 let coeffs = [(m[p] - m[r] + d[q]) / 2.0, (m[p] - m[r] - d[q]) / 2.0, m[r]];
                 (Cone { id, steps }, coeffs)
@@ -117,7 +131,11 @@ fn solve_integer(steps: [[i64; 3]; 3], d: [i64; 3]) -> [i64; 3] {
     };
     let [a, b, c] = steps;
     let det = det3(a, b, c);
-    [det3(d, b, c) / det, det3(a, d, c) / det, det3(a, b, d) / det]
+    [
+        det3(d, b, c) / det,
+        det3(a, d, c) / det,
+        det3(a, b, d) / det,
+    ]
 }
 
 /// Continuous coordinates of `v` in a cone's basis (Cramer's rule in f64).
@@ -129,5 +147,9 @@ pub fn in_cone_basis(steps: [[i64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
     };
     let (a, b, c) = (f(steps[0]), f(steps[1]), f(steps[2]));
     let det = det3(a, b, c);
-    [det3(v, b, c) / det, det3(a, v, c) / det, det3(a, b, v) / det]
+    [
+        det3(v, b, c) / det,
+        det3(a, v, c) / det,
+        det3(a, b, v) / det,
+    ]
 }

@@ -22,7 +22,11 @@ impl Lattice {
             return Err(LatticeError::BadSpacing(spacing));
         }
         check_finite("lattice origin", origin)?;
-        Ok(Lattice { kind, spacing, origin })
+        Ok(Lattice {
+            kind,
+            spacing,
+            origin,
+        })
     }
 
     /// Cube side a.

@@ -17,36 +17,24 @@ struct ConeDda<K> {
     incs: [K; 3],
 }
 
-impl<K: Copy + PartialOrd + std::ops::AddAssign> ConeDda<K> {
-    /// The axis of the next step and its key; the key is then advanced.
+impl<K: Copy + PartialOrd + std::ops::Add<Output = K>> ConeDda<K> {
+    /// The axis of the smallest key (ties to the lower index) and that key. Written as
+    /// selects rather than branches: the winner is unpredictable, a mispredicted branch per
+    /// step would cost more than the rest of the step.
     #[inline(always)]
-    fn advance(&mut self) -> (usize, K) {
+    fn min(&self) -> (usize, K) {
         let k = &self.keys;
-        let x = if k[1] < k[0] {
-            if k[2] < k[1] {
-                2
-            } else {
-                1
-            }
-        } else if k[2] < k[0] {
-            2
-        } else {
-            0
-        };
-        let key = self.keys[x];
-        self.keys[x] += self.incs[x];
-        (x, key)
+        let b01 = k[1] < k[0];
+        let m01 = if b01 { k[1] } else { k[0] };
+        let b2 = k[2] < m01;
+        let x = if b2 { 2 } else { b01 as usize };
+        (x, if b2 { k[2] } else { m01 })
     }
 
+    /// Moves key `x` on to its next step.
     #[inline(always)]
-    fn peek_min(&self) -> K {
-        let k = &self.keys;
-        let m = if k[1] < k[0] { k[1] } else { k[0] };
-        if k[2] < m {
-            k[2]
-        } else {
-            m
-        }
+    fn advance(&mut self, x: usize, key: K) {
+        self.keys[x] = key + self.incs[x];
     }
 }
 
@@ -79,15 +67,28 @@ pub(crate) fn normalise_direction(dir: [f64; 3]) -> Result<([f64; 3], f64), Latt
     Ok((dir.map(|c| c / m), m))
 }
 
-/// Validates a ray and returns (start position, its cell, scaled direction, scale, line
-/// length of [t0, t1]).
+/// Where a traced ray starts, shared by both tracers.
+pub(crate) struct RayStart {
+    /// The start position origin + t0·dir.
+    pub x0: [f64; 3],
+    /// The lattice point whose cell holds x0.
+    pub p0: [i64; 3],
+    /// The direction scaled to max |d_i| = 1.
+    pub dir: [f64; 3],
+    /// max |dir_i| of the caller's direction.
+    pub scale: f64,
+    /// Length of [t0, t1] in units of the scaled direction.
+    pub length: f64,
+}
+
+/// Validates a ray and finds where its trace starts.
 pub(crate) fn ray_start(
     kind: LatticeKind,
     origin: [f64; 3],
     dir: [f64; 3],
     t0: f64,
     t1: f64,
-) -> Result<([f64; 3], [i64; 3], [f64; 3], f64, f64), LatticeError> {
+) -> Result<RayStart, LatticeError> {
     check_finite("origin", origin)?;
     let (d, m) = normalise_direction(dir)?;
     if !t0.is_finite() || t1.is_nan() {
@@ -104,8 +105,14 @@ pub(crate) fn ray_start(
     check_range(x0)?;
     let p0 = nearest(kind, x0);
     // The interval can be open-ended; the box bound below keeps the walk finite.
-    let len = ((t1 - t0) * m).clamp(0.0, 4.0 * super::MAX_COORD);
-    Ok((x0, p0, d, m, len))
+    let length = ((t1 - t0) * m).clamp(0.0, 4.0 * super::MAX_COORD);
+    Ok(RayStart {
+        x0,
+        p0,
+        dir: d,
+        scale: m,
+        length,
+    })
 }
 
 impl DiscreteLine {
@@ -119,9 +126,19 @@ impl DiscreteLine {
         t0: f64,
         t1: f64,
     ) -> Result<Self, LatticeError> {
-        let (x0, p0, d, m, t_end) = ray_start(kind, origin, dir, t0, t1)?;
+        let RayStart {
+            x0,
+            p0,
+            dir: d,
+            scale: m,
+            length: t_end,
+        } = ray_start(kind, origin, dir, t0, t1)?;
         let dec = decompose(kind, d);
-        let off = [x0[0] - p0[0] as f64, x0[1] - p0[1] as f64, x0[2] - p0[2] as f64];
+        let off = [
+            x0[0] - p0[0] as f64,
+            x0[1] - p0[1] as f64,
+            x0[2] - p0[2] as f64,
+        ];
         let o = in_cone_basis(dec.cone.steps, off);
         let mut keys = [f64::INFINITY; 3];
         let mut incs = [f64::INFINITY; 3];
@@ -170,14 +187,22 @@ impl Iterator for DiscreteLine {
     fn next(&mut self) -> Option<TracePoint> {
         if !self.started {
             self.started = true;
-            return Some(TracePoint { point: self.point, t: self.t0 });
+            return Some(TracePoint {
+                point: self.point,
+                t: self.t0,
+            });
         }
-        if self.steps >= self.max_steps || self.dda.peek_min() > self.t_end {
+        let (x, key) = self.dda.min();
+        if key >= self.t_end || self.steps >= self.max_steps {
             return None;
         }
-        let (x, key) = self.dda.advance();
+        self.dda.advance(x, key);
         let s = self.cone.steps[x];
-        self.point = [self.point[0] + s[0], self.point[1] + s[1], self.point[2] + s[2]];
+        self.point = [
+            self.point[0] + s[0],
+            self.point[1] + s[1],
+            self.point[2] + s[2],
+        ];
         self.steps += 1;
         Some(TracePoint {
             point: self.point,
@@ -249,12 +274,16 @@ impl Iterator for SegmentLine {
     fn next(&mut self) -> Option<TracePoint> {
         if !self.started {
             self.started = true;
-            return Some(TracePoint { point: self.point, t: 0.0 });
+            return Some(TracePoint {
+                point: self.point,
+                t: 0.0,
+            });
         }
         if self.remaining == [0, 0, 0] {
             return None;
         }
-        let (x, key) = self.dda.advance();
+        let (x, key) = self.dda.min();
+        self.dda.advance(x, key);
         self.remaining[x] -= 1;
         if self.remaining[x] == 0 {
             // Done along X: its key must never win again.
@@ -262,7 +291,11 @@ impl Iterator for SegmentLine {
             self.dda.incs[x] = 0;
         }
         let s = self.cone.steps[x];
-        self.point = [self.point[0] + s[0], self.point[1] + s[1], self.point[2] + s[2]];
+        self.point = [
+            self.point[0] + s[0],
+            self.point[1] + s[1],
+            self.point[2] + s[2],
+        ];
         Some(TracePoint {
             point: self.point,
             t: key as f64 / self.key_scale,

@@ -47,7 +47,13 @@ impl LatticeLayout {
             cosets.push(Coset { first, dims, base });
             base += dims[0] * dims[1] * dims[2];
         }
-        Ok(LatticeLayout { kind, lo, hi, cosets, len: base })
+        Ok(LatticeLayout {
+            kind,
+            lo,
+            hi,
+            cosets,
+            len: base,
+        })
     }
 
     pub fn kind(&self) -> LatticeKind {

@@ -4,7 +4,7 @@
 //! so they are picked once per ray; each step moves to a face neighbour with n·d > 0, so
 //! p·d grows strictly and no cell repeats.
 
-use super::line::ray_start;
+use super::line::{ray_start, RayStart};
 use super::{dot_i, dot_if, LatticeError, LatticeKind, TracePoint};
 
 /// At most 7 faces of a BCC cell face forwards (6 for FCC, 3 for CC).
@@ -41,8 +41,18 @@ impl CellWalk {
         t0: f64,
         t1: f64,
     ) -> Result<Self, LatticeError> {
-        let (x0, p0, d, m, t_end) = ray_start(kind, origin, dir, t0, t1)?;
-        let o = [x0[0] - p0[0] as f64, x0[1] - p0[1] as f64, x0[2] - p0[2] as f64];
+        let RayStart {
+            x0,
+            p0,
+            dir: d,
+            scale: m,
+            length: t_end,
+        } = ray_start(kind, origin, dir, t0, t1)?;
+        let o = [
+            x0[0] - p0[0] as f64,
+            x0[1] - p0[1] as f64,
+            x0[2] - p0[2] as f64,
+        ];
         let mut w = CellWalk {
             normals: [[0; 3]; MAX_FORWARD],
             inv_nd: [0.0; MAX_FORWARD],
@@ -95,7 +105,10 @@ impl Iterator for CellWalk {
     fn next(&mut self) -> Option<TracePoint> {
         if !self.started {
             self.started = true;
-            return Some(TracePoint { point: self.point, t: self.t0 });
+            return Some(TracePoint {
+                point: self.point,
+                t: self.t0,
+            });
         }
         if self.steps >= self.max_steps {
             return None;
@@ -109,15 +122,20 @@ impl Iterator for CellWalk {
                 best = i;
             }
         }
-        if best_t > self.t_end {
+        // A face reached exactly at the end leads to a cell that only touches the end point.
+        if best_t >= self.t_end {
             return None;
         }
-        let row = &self.dots[best];
-        for i in 0..self.count {
-            self.pn[i] += row[i];
+        let row = &self.dots[best][..self.count];
+        for (pn, step) in self.pn[..self.count].iter_mut().zip(row) {
+            *pn += step;
         }
         let n = self.normals[best];
-        self.point = [self.point[0] + n[0], self.point[1] + n[1], self.point[2] + n[2]];
+        self.point = [
+            self.point[0] + n[0],
+            self.point[1] + n[1],
+            self.point[2] + n[2],
+        ];
         self.steps += 1;
         Some(TracePoint {
             point: self.point,
