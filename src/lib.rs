@@ -5,3 +5,4 @@
 
 pub mod lattice;
 pub mod volume;
+pub mod surface;

@@ -4,6 +4,7 @@
 pub mod bspline;
 mod cubic;
 mod error;
+mod field;
 pub mod ingest;
 mod lattice_volume;
 pub mod placement;
@@ -11,4 +12,5 @@ pub mod synthetic;
 
 pub use cubic::CubicVolume;
 pub use error::VolumeError;
+pub use field::ScalarField;
 pub use lattice_volume::LatticeVolume;

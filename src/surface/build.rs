@@ -1,0 +1,275 @@
+//! Building the smooth surface of a lattice volume: classify, find the band (every cell
+//! touching an object surface face), estimate each band cell's distance, quantise, and
+//! apply a sub-voxel offset by changing coefficients, or by reclassifying where the offset
+//! leaves the band.
+
+use rayon::prelude::*;
+use std::collections::HashMap;
+
+use crate::lattice::{Lattice, LatticeGrid};
+use crate::volume::LatticeVolume;
+
+use super::band::{pack, packable, unpack, BandKey, SurfaceBand};
+use super::classify::Classification;
+use super::coefficient::quantize;
+use super::estimator::{Estimate, EstimatorSource};
+use super::normals::NormalFit;
+use super::{gradient, SurfaceError};
+
+/// What the surface is of: the iso value, a displacement of the surface along its normal
+/// (world units, positive grows the object) and the world box [0, world_max] outside which
+/// the volume is empty.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceParams {
+    pub iso: f64,
+    pub offset: f64,
+    pub world_max: [f64; 3],
+}
+
+/// The object and its smooth surface on one lattice.
+#[derive(Debug, Clone)]
+pub struct Surface {
+    lattice: Lattice,
+    classification: Classification,
+    band: SurfaceBand,
+    normal_fit: NormalFit,
+    /// Band cells whose estimator gave no answer (flat field, no edge in the window): they
+    /// carry a coefficient of ±half a cube side by their class.
+    pub fallback_cells: usize,
+    /// Whether the offset moved the surface by reclassifying cells (it left the band).
+    pub reclassified: bool,
+}
+
+impl Surface {
+    pub fn build(
+        volume: &LatticeVolume,
+        source: &EstimatorSource<'_>,
+        params: &SurfaceParams,
+    ) -> Result<Self, SurfaceError> {
+        if !params.iso.is_finite() {
+            return Err(SurfaceError::BadIso(params.iso));
+        }
+        if !params.offset.is_finite() {
+            return Err(SurfaceError::BadOffset(params.offset));
+        }
+        let layout = volume.grid.layout();
+        for corner in [layout.lo(), layout.hi()] {
+            if !packable(corner.map(|c| c + 2)) || !packable(corner.map(|c| c - 2)) {
+                return Err(SurfaceError::TooLarge(corner));
+            }
+        }
+        let lattice = volume.lattice;
+        let classification = Classification::from_values(&volume.grid, params.iso);
+        let estimator = CellEstimator {
+            volume,
+            source,
+            params,
+        };
+        let keys = band_keys(&classification);
+        let distances: Vec<Option<f64>> = keys.par_iter().map(|&k| estimator.distance(unpack(k))).collect();
+        let offset = params.offset;
+        let inradius = inradius(&lattice);
+        let keeps_classes = offset.abs() < inradius
+            && keys.iter().zip(&distances).all(|(&k, d)| {
+                let inside = classification.is_object(unpack(k));
+                d.is_none_or(|d| ((d + offset) >= 0.0) == inside)
+            });
+        let surface = if offset == 0.0 || keeps_classes {
+            Self::from_distances(lattice, classification, &keys, &distances, offset)
+        } else {
+            let moved = reclassify(&estimator, &classification, &keys, offset, inradius);
+            let keys = band_keys(&moved);
+            let distances: Vec<Option<f64>> =
+                keys.par_iter().map(|&k| estimator.distance(unpack(k))).collect();
+            let mut s = Self::from_distances(lattice, moved, &keys, &distances, offset);
+            s.reclassified = true;
+            s
+        };
+        Ok(surface)
+    }
+
+    fn from_distances(
+        lattice: Lattice,
+        classification: Classification,
+        keys: &[BandKey],
+        distances: &[Option<f64>],
+        offset: f64,
+    ) -> Self {
+        let a = lattice.spacing();
+        let cells = keys
+            .iter()
+            .zip(distances)
+            .map(|(&k, d)| {
+                let d = match d {
+                    Some(d) => d + offset,
+                    None if classification.is_object(unpack(k)) => 0.5 * a,
+                    None => -0.5 * a,
+                };
+                (k, quantize(d / a))
+            })
+            .collect();
+        Surface {
+            lattice,
+            classification,
+            band: SurfaceBand::new(cells),
+            normal_fit: NormalFit::new(&lattice),
+            fallback_cells: distances.iter().filter(|d| d.is_none()).count(),
+            reclassified: false,
+        }
+    }
+
+    pub fn lattice(&self) -> &Lattice {
+        &self.lattice
+    }
+
+    pub fn classification(&self) -> &Classification {
+        &self.classification
+    }
+
+    pub fn band(&self) -> &SurfaceBand {
+        &self.band
+    }
+
+    /// Whether lattice point p is an object sample.
+    #[inline]
+    pub fn is_object(&self, p: [i64; 3]) -> bool {
+        self.classification.is_object(p)
+    }
+
+    /// Band cell p's signed distance to the boundary in world units (positive inside).
+    pub fn distance(&self, p: [i64; 3]) -> Option<f64> {
+        self.band.distance(p).map(|d| d * self.lattice.spacing())
+    }
+
+    /// The outward unit normal at band cell p, fitted to the coefficients around it.
+    pub fn normal(&self, p: [i64; 3]) -> Option<[f64; 3]> {
+        self.normal_fit.normal(&self.band, p)
+    }
+
+    /// Bytes of the band (coefficients and look-up) and of the classification.
+    pub fn bytes(&self) -> (usize, usize) {
+        (self.band.bytes(), self.classification.grid().bytes())
+    }
+}
+
+/// The distance of the inscribed sphere of a cell: the closest its boundary comes to its
+/// centre (cube sides: CC ½, BCC √3/4, FCC √2/4).
+fn inradius(lattice: &Lattice) -> f64 {
+    let n = lattice.kind.faces().iter().map(|n| {
+        let f = n.map(|c| c as f64);
+        (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
+    });
+    n.fold(f64::INFINITY, f64::min) / 2.0 * lattice.unit_length()
+}
+
+/// Everything one band cell's distance needs.
+struct CellEstimator<'a> {
+    volume: &'a LatticeVolume,
+    source: &'a EstimatorSource<'a>,
+    params: &'a SurfaceParams,
+}
+
+impl CellEstimator<'_> {
+    fn estimate(&self, p: [i64; 3]) -> Option<Estimate> {
+        let iso = self.params.iso;
+        match self.source {
+            EstimatorSource::Gradient(field) => {
+                gradient::estimate(*field, self.volume.lattice.point_to_world(p), iso)
+            }
+            EstimatorSource::Moments(op) => op.estimate(&self.volume.grid, p, iso),
+        }
+    }
+
+    /// Signed distance (world, positive inside) of the object clipped to the world box:
+    /// min(object, box), the box's own being the distance to its nearest face.
+    fn distance(&self, p: [i64; 3]) -> Option<f64> {
+        let x = self.volume.lattice.point_to_world(p);
+        let w = self.params.world_max;
+        let to_box = (0..3).map(|a| x[a].min(w[a] - x[a])).fold(f64::INFINITY, f64::min);
+        let d = self.estimate(p)?.distance;
+        Some(d.min(to_box))
+    }
+}
+
+/// Every band cell, sorted: object samples with a non-object face neighbour, and those
+/// neighbours (which may lie just outside the box).
+fn band_keys(classification: &Classification) -> Vec<BandKey> {
+    let grid = classification.grid();
+    let layout = grid.layout();
+    let faces = layout.kind().faces();
+    let mut keys: Vec<BandKey> = grid
+        .data()
+        .par_iter()
+        .enumerate()
+        .with_min_len(1 << 12)
+        .filter(|(_, &obj)| obj)
+        .fold(Vec::new, |mut acc, (i, _)| {
+            let p = layout.point(i);
+            let mut on_surface = false;
+            for n in faces {
+                let q = [p[0] + n[0], p[1] + n[1], p[2] + n[2]];
+                if !classification.is_object(q) {
+                    acc.push(pack(q));
+                    on_surface = true;
+                }
+            }
+            if on_surface {
+                acc.push(pack(p));
+            }
+            acc
+        })
+        .reduce(Vec::new, |mut a, mut b| {
+            a.append(&mut b);
+            a
+        });
+    keys.par_sort_unstable();
+    keys.dedup();
+    keys
+}
+
+/// The classification after moving the surface by `offset`: cells within reach of the band
+/// are object where their distance + offset ≥ 0; cells further away keep their class.
+fn reclassify(
+    estimator: &CellEstimator<'_>,
+    classification: &Classification,
+    band: &[BandKey],
+    offset: f64,
+    inradius: f64,
+) -> Classification {
+    let layout = classification.layout().clone();
+    let faces = layout.kind().faces();
+    // Breadth-first dilation of the band by enough face steps to cover the offset.
+    let rings = (offset.abs() / (2.0 * inradius)).ceil() as usize + 1;
+    let mut reach: HashMap<BandKey, ()> = band.iter().map(|&k| (k, ())).collect();
+    let mut frontier: Vec<BandKey> = band.to_vec();
+    for _ in 0..rings {
+        let mut next = Vec::new();
+        for &k in &frontier {
+            let p = unpack(k);
+            for n in faces {
+                let q = [p[0] + n[0], p[1] + n[1], p[2] + n[2]];
+                if layout.contains(q) && reach.insert(pack(q), ()).is_none() {
+                    next.push(pack(q));
+                }
+            }
+        }
+        frontier = next;
+    }
+    let cells: Vec<BandKey> = reach.into_keys().filter(|&k| layout.contains(unpack(k))).collect();
+    let classes: Vec<(usize, bool)> = cells
+        .par_iter()
+        .filter_map(|&k| {
+            let p = unpack(k);
+            let i = layout.index(p)?;
+            let d = estimator.distance(p)?;
+            Some((i, d + offset >= 0.0))
+        })
+        .collect();
+    let mut flags = classification.grid().data().to_vec();
+    for (i, inside) in classes {
+        flags[i] = inside;
+    }
+    Classification::from_grid(
+        LatticeGrid::from_vec(layout, flags).expect("same layout, same length"),
+    )
+}

@@ -1,0 +1,23 @@
+//! The object and its smooth surface (paper, sections 3 and 4): classification of the
+//! lattice samples, the object surface (the Voronoi faces between object and non-object
+//! cells), and the smooth surface, every cell touching such a face with a signed int8
+//! coefficient: the sub-voxel distance from the cell centre to the boundary, positive
+//! inside. Depends on `lattice` and `volume`.
+
+mod band;
+mod build;
+mod classify;
+mod coefficient;
+mod error;
+mod estimator;
+mod gradient;
+mod moments;
+mod normals;
+
+pub use band::{BandKey, SurfaceBand};
+pub use build::{Surface, SurfaceParams};
+pub use classify::Classification;
+pub use coefficient::{dequantize, quantize, COEFF_PER_CUBE_SIDE};
+pub use error::SurfaceError;
+pub use estimator::{Estimator, EstimatorSource};
+pub use moments::MomentOperator;

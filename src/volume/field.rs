@@ -1,0 +1,10 @@
+/// A continuous scalar field in world coordinates: what the `gradient` surface estimator
+/// evaluates between lattice points (the B-spline of an input volume, or an analytic field).
+pub trait ScalarField: Send + Sync {
+    /// The value and its gradient (world units) at world position x.
+    fn value_gradient(&self, x: [f64; 3]) -> (f64, [f64; 3]);
+
+    fn value(&self, x: [f64; 3]) -> f64 {
+        self.value_gradient(x).0
+    }
+}
