@@ -28,7 +28,7 @@ impl MarschnerLobb {
         self.world_max.map(|m| 2.0 / m)
     }
 
-    fn to_unit(&self, x: [f64; 3]) -> [f64; 3] {
+    fn unit_coords(&self, x: [f64; 3]) -> [f64; 3] {
         let k = self.scale();
         [0, 1, 2].map(|a| -1.0 + k[a] * x[a])
     }
@@ -53,14 +53,14 @@ impl MarschnerLobb {
 
 impl AnalyticField for MarschnerLobb {
     fn value(&self, x: [f64; 3]) -> f64 {
-        let u = self.to_unit(x);
+        let u = self.unit_coords(x);
         let r = u[0].hypot(u[1]);
         let ripple = (2.0 * PI * self.fm * (FRAC_PI_2 * r).cos()).cos();
         (1.0 - (FRAC_PI_2 * u[2]).sin() + self.alpha * (1.0 + ripple)) / (2.0 * (1.0 + self.alpha))
     }
 
     fn gradient(&self, x: [f64; 3]) -> [f64; 3] {
-        let u = self.to_unit(x);
+        let u = self.unit_coords(x);
         let k = self.scale();
         let r = u[0].hypot(u[1]);
         let norm_c = 1.0 / (2.0 * (1.0 + self.alpha));

@@ -141,13 +141,13 @@ impl Phantom {
         }
     }
 
-    fn to_unit(&self, x: [f64; 3]) -> [f64; 3] {
+    fn unit_coords(&self, x: [f64; 3]) -> [f64; 3] {
         [0, 1, 2].map(|a| -1.0 + self.scale[a] * x[a])
     }
 
     /// The hull of the ray intervals where some ellipsoid is above its cut-off, or None.
     fn active_hull(&self, origin: [f64; 3], dir: [f64; 3]) -> Option<(f64, f64)> {
-        let uo = self.to_unit(origin);
+        let uo = self.unit_coords(origin);
         let ud = [0, 1, 2].map(|a| self.scale[a] * dir[a]);
         let mut hull: Option<(f64, f64)> = None;
         for p in &self.parts {
@@ -181,7 +181,7 @@ impl Phantom {
 
 impl AnalyticField for Phantom {
     fn value(&self, x: [f64; 3]) -> f64 {
-        let u = self.to_unit(x);
+        let u = self.unit_coords(x);
         let mut v = 0.0;
         for p in &self.parts {
             let b = p.body([u[0] - p.center[0], u[1] - p.center[1], u[2] - p.center[2]]);
@@ -194,7 +194,7 @@ impl AnalyticField for Phantom {
     }
 
     fn gradient(&self, x: [f64; 3]) -> [f64; 3] {
-        let u = self.to_unit(x);
+        let u = self.unit_coords(x);
         let mut g = [0.0; 3];
         for p in &self.parts {
             let b = p.body([u[0] - p.center[0], u[1] - p.center[1], u[2] - p.center[2]]);

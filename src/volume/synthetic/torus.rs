@@ -23,17 +23,21 @@ pub struct Torus {
 }
 
 impl Torus {
-    /// p − (nearest point of the core circle): its length is the distance d to the core
-    /// circle. On the axis (ρ = 0) every core point is equally near; the symmetric choice
-    /// (0, 0, z) keeps the gradient continuous along the axis.
-    fn from_core(&self, x: [f64; 3]) -> [f64; 3] {
+    /// Distance d to the core circle and its gradient ∇d (a unit vector except on the
+    /// axis ρ = 0, where every core point is equally near, d = √(R² + z²), and the
+    /// symmetric limit of ∇d is (0, 0, z/d)). ∇d is 0 at a core point itself.
+    fn core_distance(&self, x: [f64; 3]) -> (f64, [f64; 3]) {
         let p = sub(x, self.center);
         let rho = (p[0] * p[0] + p[1] * p[1]).sqrt();
         if rho == 0.0 {
-            return [0.0, 0.0, p[2]];
+            let d = self.major_radius.hypot(p[2]);
+            return (d, [0.0, 0.0, p[2] / d]);
         }
         let k = 1.0 - self.major_radius / rho;
-        [p[0] * k, p[1] * k, p[2]]
+        let v = [p[0] * k, p[1] * k, p[2]];
+        let d = norm(v);
+        let grad = if d > 0.0 { scale(v, 1.0 / d) } else { [0.0; 3] };
+        (d, grad)
     }
 
     /// The quartic (|p|² + R² − r²)² − 4R²(p_x² + p_y²) along p = o + τ·u, |u| = 1, o
@@ -58,16 +62,12 @@ impl Torus {
 
 impl AnalyticField for Torus {
     fn value(&self, x: [f64; 3]) -> f64 {
-        edge(self.minor_radius - norm(self.from_core(x)))
+        edge(self.minor_radius - self.core_distance(x).0)
     }
 
     fn gradient(&self, x: [f64; 3]) -> [f64; 3] {
-        let v = self.from_core(x);
-        let d = norm(v);
-        if d == 0.0 {
-            return [0.0; 3];
-        }
-        scale(v, -edge_slope(self.minor_radius - d) / d)
+        let (d, grad) = self.core_distance(x);
+        scale(grad, -edge_slope(self.minor_radius - d))
     }
 
     fn iso(&self) -> f64 {
@@ -79,11 +79,11 @@ impl AnalyticField for Torus {
     }
 
     fn signed_distance(&self, x: [f64; 3]) -> Option<f64> {
-        Some(self.minor_radius - norm(self.from_core(x)))
+        Some(self.minor_radius - self.core_distance(x).0)
     }
 
     fn surface_normal(&self, x: [f64; 3]) -> Option<[f64; 3]> {
-        normalize(self.from_core(x))
+        normalize(self.core_distance(x).1)
     }
 
     fn intersect_at(
@@ -100,7 +100,7 @@ impl AnalyticField for Torus {
             return None;
         }
         // ≥ 0 exactly where value ≥ iso.
-        let depth = |t: f64| tube - norm(self.from_core(at(origin, dir, t)));
+        let depth = |t: f64| tube - self.core_distance(at(origin, dir, t)).0;
         if depth(seg.t0) >= 0.0 {
             return Some(closing_hit(self, origin, dir, &seg));
         }
