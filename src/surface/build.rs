@@ -174,7 +174,9 @@ impl CellEstimator<'_> {
         let iso = self.params.iso;
         match self.source {
             EstimatorSource::Gradient(field) => {
-                gradient::estimate(*field, self.volume.lattice.point_to_world(p), iso)
+                // The surface is within two cube sides of a band cell.
+                let reach = 2.0 * self.volume.lattice.spacing();
+                gradient::estimate(*field, self.volume.lattice.point_to_world(p), iso, reach)
             }
             EstimatorSource::Moments(op) => op.estimate(&self.volume.grid, p, iso),
         }

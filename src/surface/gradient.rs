@@ -1,5 +1,8 @@
-//! The `gradient` estimator: the distance from x to the iso-surface along the gradient,
-//! (v − iso)/|∇v|, refined by one Newton step along that line.
+//! The `gradient` estimator: the distance from x to the iso-surface along the gradient
+//! line. It starts from (v − iso)/|∇v| and refines by Newton steps along that line,
+//! safeguarded by bisection: real edges saturate (a CT edge, the synthetic tanh edges), so
+//! the first-order estimate can overshoot badly a cell away from the surface, where the
+//! gradient is already small.
 
 use crate::volume::ScalarField;
 
@@ -7,38 +10,67 @@ use super::estimator::Estimate;
 
 /// Below this gradient magnitude (per world unit) the field is flat: no estimate.
 const FLAT: f64 = 1e-12;
+/// Newton/bisection iterations at most; each costs one field evaluation.
+const MAX_ITER: usize = 12;
 
 fn norm(g: [f64; 3]) -> f64 {
     (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt()
 }
 
-/// The estimate at world position x, or None where the field is flat.
-pub fn estimate(field: &dyn ScalarField, x: [f64; 3], iso: f64) -> Option<Estimate> {
+fn along(x: [f64; 3], n: [f64; 3], s: f64) -> [f64; 3] {
+    [x[0] - s * n[0], x[1] - s * n[1], x[2] - s * n[2]]
+}
+
+/// The estimate at world position x, searching at most `reach` (world units) either way;
+/// None where the field is flat or the surface is not within reach along the gradient.
+pub fn estimate(field: &dyn ScalarField, x: [f64; 3], iso: f64, reach: f64) -> Option<Estimate> {
     let (v0, g0) = field.value_gradient(x);
     let m0 = norm(g0);
     if !(m0 > FLAT) || !v0.is_finite() {
         return None;
     }
-    // n points up the gradient, into the object.
+    // n points up the gradient, into the object; f(s) = v(x − s·n) − iso falls with s.
     let n = g0.map(|c| c / m0);
-    let s0 = (v0 - iso) / m0;
-    // Newton on f(s) = v(x − s·n) − iso, f'(s) = −∇v·n.
-    let x1 = [x[0] - s0 * n[0], x[1] - s0 * n[1], x[2] - s0 * n[2]];
-    let (v1, g1) = field.value_gradient(x1);
-    let slope = g1[0] * n[0] + g1[1] * n[1] + g1[2] * n[2];
-    let s1 = if slope > FLAT && v1.is_finite() {
-        s0 + (v1 - iso) / slope
-    } else {
-        s0
-    };
-    let m1 = norm(g1);
-    let normal = if m1 > FLAT {
-        g1.map(|c| -c / m1)
-    } else {
-        n.map(|c| -c)
-    };
-    Some(Estimate {
-        distance: s1,
-        normal,
-    })
+    let f0 = v0 - iso;
+    if f0 == 0.0 {
+        return Some(Estimate { distance: 0.0, normal: n.map(|c| -c) });
+    }
+    // Bracket the root: f(0) = f0, and the far end of the reach on f0's side.
+    let far = reach.copysign(f0);
+    let (f_far, _) = value_at(field, x, n, far, iso);
+    if f_far.signum() == f0.signum() {
+        return None;
+    }
+    let (mut lo, mut f_lo, mut hi): (f64, f64, f64) = (0.0, f0, far);
+    let mut s = (f0 / m0).clamp(lo.min(hi), lo.max(hi));
+    for _ in 0..MAX_ITER {
+        let (f, d) = value_at(field, x, n, s, iso);
+        if f == 0.0 {
+            break;
+        }
+        if f.signum() == f_lo.signum() {
+            lo = s;
+            f_lo = f;
+        } else {
+            hi = s;
+        }
+        let newton = s - f / d;
+        let inside = d < 0.0 && (newton - lo) * (newton - hi) < 0.0;
+        let next = if inside { newton } else { 0.5 * (lo + hi) };
+        if (next - s).abs() < 1e-9 * reach {
+            s = next;
+            break;
+        }
+        s = next;
+    }
+    let g = field.value_gradient(along(x, n, s)).1;
+    let m = norm(g);
+    let normal = if m > FLAT { g.map(|c| -c / m) } else { n.map(|c| -c) };
+    Some(Estimate { distance: s, normal })
+}
+
+/// f(s) and f'(s) = −∇v·n at x − s·n.
+fn value_at(field: &dyn ScalarField, x: [f64; 3], n: [f64; 3], s: f64, iso: f64) -> (f64, f64) {
+    let (v, g) = field.value_gradient(along(x, n, s));
+    (v - iso, -(g[0] * n[0] + g[1] * n[1] + g[2] * n[2]))
 }

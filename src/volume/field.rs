@@ -8,3 +8,16 @@ pub trait ScalarField: Send + Sync {
         self.value_gradient(x).0
     }
 }
+
+/// An analytic synthetic field seen as a `ScalarField`.
+pub struct AnalyticScalarField<'a>(pub &'a dyn super::synthetic::AnalyticField);
+
+impl ScalarField for AnalyticScalarField<'_> {
+    fn value_gradient(&self, x: [f64; 3]) -> (f64, [f64; 3]) {
+        (self.0.value(x), self.0.gradient(x))
+    }
+
+    fn value(&self, x: [f64; 3]) -> f64 {
+        self.0.value(x)
+    }
+}

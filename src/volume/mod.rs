@@ -12,5 +12,5 @@ pub mod synthetic;
 
 pub use cubic::CubicVolume;
 pub use error::VolumeError;
-pub use field::ScalarField;
+pub use field::{AnalyticScalarField, ScalarField};
 pub use lattice_volume::LatticeVolume;
