@@ -10,4 +10,68 @@ pub enum VolumeError {
     Lattice(#[from] LatticeError),
     #[error("{0}")]
     Invalid(String),
+    #[error(
+        "wrong amount of sample data: expected {expected} bytes (dims × sample size), \
+         got {got}"
+    )]
+    ByteCount { expected: u64, got: u64 },
+    #[error(
+        "wrong amount of sample data: expected {expected} bytes (dims × sample size), \
+         got more than {at_least}"
+    )]
+    ExcessData { expected: u64, at_least: u64 },
+    #[error("dims must all be at least 1, got {dims:?}")]
+    ZeroDims { dims: [u64; 3] },
+    #[error("dims {dims:?} are too large: their sample count overflows")]
+    SizeOverflow { dims: [u64; 3] },
+    #[error(
+        "dims {dims:?} hold {samples} samples, more than the limit of {max} \
+         (1024³) samples per volume"
+    )]
+    TooLarge {
+        dims: [u64; 3],
+        samples: u64,
+        max: u64,
+    },
+    #[error("spacing must be three finite numbers > 0, got {0:?}")]
+    BadSpacing([f64; 3]),
+    #[error("sample {index:?} (i, j, k) is {value}: samples must be finite numbers")]
+    NotFinite { index: [usize; 3], value: f32 },
+    #[error(
+        "sample {index:?} (i, j, k) of lattice coset {coset} is {value}: samples must be \
+         finite numbers"
+    )]
+    LatticeNotFinite {
+        coset: usize,
+        index: [usize; 3],
+        value: f32,
+    },
+    #[error("unsupported {format} data type '{found}': supported are {supported}")]
+    UnsupportedType {
+        format: &'static str,
+        found: String,
+        supported: &'static str,
+    },
+    #[error("unsupported NRRD encoding '{found}': supported are {supported}")]
+    UnsupportedEncoding {
+        found: String,
+        supported: &'static str,
+    },
+    #[error("the gzip data is truncated or corrupt: {0}")]
+    Gzip(String),
+    #[error("the {format} file is {found}: only 3-D volumes are supported")]
+    NotThreeD { format: &'static str, found: String },
+    #[error("the NRRD header lacks the required field '{0}'")]
+    MissingField(&'static str),
+    #[error("NRRD header line {line}: {message}")]
+    NrrdHeader { line: usize, message: String },
+    #[error("NIfTI header: {0}")]
+    NiftiHeader(String),
+    #[error(
+        "cannot tell the format of {what}: it is neither NIfTI-1 (.nii, .nii.gz) nor NRRD \
+         (.nrrd), so raw data needs dims, dtype, endian and spacing"
+    )]
+    UnknownFormat { what: String },
+    #[error("cannot read {path}: {message}")]
+    Io { path: String, message: String },
 }

@@ -1,0 +1,296 @@
+//! Sample types, byte order, size checks and the streaming decoder shared by every
+//! format: bytes of one scalar type → f32, checked for count and finiteness.
+
+use std::io::{self, Read};
+
+use serde::{Deserialize, Serialize};
+
+use super::gzip;
+use crate::volume::{CubicVolume, VolumeError};
+
+/// The most samples one volume may hold (1024³, 4 GiB as f32): beyond it a header is
+/// taken to be wrong rather than the machine asked to allocate it.
+pub const MAX_SAMPLES: u64 = 1 << 30;
+
+/// Scalar type of the samples in a file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DType {
+    U8,
+    I8,
+    U16,
+    I16,
+    U32,
+    I32,
+    F32,
+    F64,
+}
+
+impl DType {
+    /// Bytes per sample.
+    pub fn size(self) -> usize {
+        match self {
+            DType::U8 | DType::I8 => 1,
+            DType::U16 | DType::I16 => 2,
+            DType::U32 | DType::I32 | DType::F32 => 4,
+            DType::F64 => 8,
+        }
+    }
+
+    /// One sample from exactly `size()` bytes. 32-bit integers beyond 2²⁴ lose their
+    /// lowest bits in f32; f64 is rounded (and overflows to ±inf, caught later).
+    #[inline]
+    fn decode(self, b: &[u8], endian: Endian) -> f64 {
+        macro_rules! num {
+            ($t:ty, $n:expr) => {{
+                let mut a = [0u8; $n];
+                a.copy_from_slice(b);
+                match endian {
+                    Endian::Little => <$t>::from_le_bytes(a) as f64,
+                    Endian::Big => <$t>::from_be_bytes(a) as f64,
+                }
+            }};
+        }
+        match self {
+            DType::U8 => b[0] as f64,
+            DType::I8 => b[0] as i8 as f64,
+            DType::U16 => num!(u16, 2),
+            DType::I16 => num!(i16, 2),
+            DType::U32 => num!(u32, 4),
+            DType::I32 => num!(i32, 4),
+            DType::F32 => num!(f32, 4),
+            DType::F64 => num!(f64, 8),
+        }
+    }
+}
+
+/// Byte order of multi-byte samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Endian {
+    Little,
+    Big,
+}
+
+/// Number of samples in a grid of `dims`, after checking that none is zero and that the
+/// count stays within `MAX_SAMPLES` (`copies` grids of that size, for lattice cosets).
+pub(crate) fn sample_count(dims: [usize; 3], copies: usize) -> Result<usize, VolumeError> {
+    let d = dims.map(|n| n as u64);
+    if d.contains(&0) {
+        return Err(VolumeError::ZeroDims { dims: d });
+    }
+    let samples = d[0]
+        .checked_mul(d[1])
+        .and_then(|n| n.checked_mul(d[2]))
+        .and_then(|n| n.checked_mul(copies as u64))
+        .ok_or(VolumeError::SizeOverflow { dims: d })?;
+    if samples > MAX_SAMPLES {
+        return Err(VolumeError::TooLarge {
+            dims: d,
+            samples,
+            max: MAX_SAMPLES,
+        });
+    }
+    // ≤ 2³⁰ samples always fits a usize on the 64-bit targets this crate builds for.
+    usize::try_from(samples).map_err(|_| VolumeError::SizeOverflow { dims: d })
+}
+
+/// Linear scaling applied to every decoded sample: value · slope + inter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Scale {
+    pub slope: f64,
+    pub inter: f64,
+}
+
+impl Scale {
+    pub const IDENTITY: Scale = Scale {
+        slope: 1.0,
+        inter: 0.0,
+    };
+}
+
+/// How reading the sample bytes failed; the caller turns I/O failures into the error of
+/// its source (a file, a gzip stream).
+pub(crate) enum ReadFailure {
+    Volume(VolumeError),
+    Io(io::Error),
+}
+
+impl From<VolumeError> for ReadFailure {
+    fn from(e: VolumeError) -> Self {
+        ReadFailure::Volume(e)
+    }
+}
+
+/// Trailing bytes are counted up to this many before the error says "more than".
+const TRAILING_COUNT_CAP: u64 = 1 << 30;
+
+/// Decoded bytes per read: a multiple of every sample size.
+const CHUNK_BYTES: usize = 1 << 20;
+
+/// Reads exactly `count` samples of `dtype` from `reader`, scales them and converts them
+/// to f32. Short or long input is a `ByteCount` error (trailing bytes are an error: they
+/// mean the header or the raw spec does not describe the data).
+pub(crate) fn read_samples<R: Read>(
+    mut reader: R,
+    count: usize,
+    dtype: DType,
+    endian: Endian,
+    scale: Scale,
+) -> Result<Vec<f32>, ReadFailure> {
+    let size = dtype.size();
+    let expected = (count as u64) * size as u64;
+    // Grow with the data rather than trusting the header with one big allocation: a short
+    // body claiming a huge volume then fails after reading what it has.
+    let mut out: Vec<f32> = Vec::with_capacity(count.min(CHUNK_BYTES));
+    let mut buf = vec![0u8; CHUNK_BYTES];
+    let mut got: u64 = 0;
+    while got < expected {
+        let want = ((expected - got) as usize).min(CHUNK_BYTES);
+        let filled = fill(&mut reader, &mut buf[..want]).map_err(ReadFailure::Io)?;
+        got += filled as u64;
+        if filled < want {
+            return Err(VolumeError::ByteCount { expected, got }.into());
+        }
+        out.extend(buf[..filled].chunks_exact(size).map(|b| {
+            let v = dtype.decode(b, endian);
+            (v * scale.slope + scale.inter) as f32
+        }));
+    }
+    let trailing = io::copy(&mut (&mut reader).take(TRAILING_COUNT_CAP), &mut io::sink())
+        .map_err(ReadFailure::Io)?;
+    if trailing == TRAILING_COUNT_CAP {
+        return Err(VolumeError::ExcessData {
+            expected,
+            at_least: expected + trailing,
+        }
+        .into());
+    }
+    if trailing > 0 {
+        return Err(VolumeError::ByteCount {
+            expected,
+            got: expected + trailing,
+        }
+        .into());
+    }
+    Ok(out)
+}
+
+/// Reads until `buf` is full or the input ends; returns the bytes read.
+pub(crate) fn fill<R: Read>(reader: &mut R, buf: &mut [u8]) -> io::Result<usize> {
+    let mut filled = 0;
+    while filled < buf.len() {
+        match reader.read(&mut buf[filled..]) {
+            Ok(0) => break,
+            Ok(n) => filled += n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(filled)
+}
+
+/// The (i, j, k) and value of the first sample of an x-fastest grid of `dims` that is NaN
+/// or infinite, if any.
+pub(crate) fn first_non_finite(data: &[f32], dims: [usize; 3]) -> Option<([usize; 3], f32)> {
+    let at = data.iter().position(|v| !v.is_finite())?;
+    let (i, rest) = (at % dims[0], at / dims[0]);
+    Some(([i, rest % dims[1], rest / dims[1]], data[at]))
+}
+
+/// The error for an I/O failure while reading from `name`: gzip faults say the compressed
+/// data is truncated or corrupt, anything else names the source.
+pub(crate) fn io_error(name: &str, e: io::Error) -> VolumeError {
+    if gzip::is_gzip_fault(&e) {
+        VolumeError::Gzip(e.to_string())
+    } else {
+        VolumeError::Io {
+            path: name.to_string(),
+            message: e.to_string(),
+        }
+    }
+}
+
+pub(crate) fn failure(name: &str, f: ReadFailure) -> VolumeError {
+    match f {
+        ReadFailure::Volume(e) => e,
+        ReadFailure::Io(e) => io_error(name, e),
+    }
+}
+
+/// A cubic volume from decoded samples, refusing NaN and infinite values.
+pub(crate) fn finite_volume(
+    dims: [usize; 3],
+    spacing: [f64; 3],
+    data: Vec<f32>,
+) -> Result<CubicVolume, VolumeError> {
+    if let Some((index, value)) = first_non_finite(&data, dims) {
+        return Err(VolumeError::NotFinite { index, value });
+    }
+    Ok(CubicVolume {
+        dims,
+        spacing,
+        data,
+    })
+}
+
+/// Spacing must be finite and positive on every axis.
+pub(crate) fn check_spacing(spacing: [f64; 3]) -> Result<(), VolumeError> {
+    if spacing.iter().all(|s| s.is_finite() && *s > 0.0) {
+        Ok(())
+    } else {
+        Err(VolumeError::BadSpacing(spacing))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_dtype_decodes_both_byte_orders() {
+        let cases: [(DType, Vec<u8>, f64); 8] = [
+            (DType::U8, vec![200], 200.0),
+            (DType::I8, vec![0xfe], -2.0),
+            (DType::U16, 40000u16.to_le_bytes().to_vec(), 40000.0),
+            (DType::I16, (-1234i16).to_le_bytes().to_vec(), -1234.0),
+            (DType::U32, 3_000_000u32.to_le_bytes().to_vec(), 3.0e6),
+            (DType::I32, (-70000i32).to_le_bytes().to_vec(), -70000.0),
+            (DType::F32, 1.5f32.to_le_bytes().to_vec(), 1.5),
+            (DType::F64, (-2.25f64).to_le_bytes().to_vec(), -2.25),
+        ];
+        for (dtype, le, want) in cases {
+            assert_eq!(le.len(), dtype.size());
+            let be: Vec<u8> = le.iter().rev().copied().collect();
+            assert_eq!(dtype.decode(&le, Endian::Little), want, "{dtype:?} little");
+            assert_eq!(dtype.decode(&be, Endian::Big), want, "{dtype:?} big");
+        }
+    }
+
+    #[test]
+    fn first_non_finite_reports_i_j_k() {
+        let mut data = vec![0.0f32; 2 * 3 * 4];
+        data[(3 * 3 + 2) * 2 + 1] = f32::NAN; // (1, 2, 3)
+        let (index, value) = first_non_finite(&data, [2, 3, 4]).unwrap();
+        assert_eq!(index, [1, 2, 3]);
+        assert!(value.is_nan());
+    }
+
+    #[test]
+    fn sample_count_refuses_overflow_and_huge_volumes() {
+        assert_eq!(sample_count([2, 3, 4], 1).unwrap(), 24);
+        assert_eq!(sample_count([2, 3, 4], 4).unwrap(), 96);
+        assert!(matches!(
+            sample_count([usize::MAX, 2, 2], 1),
+            Err(VolumeError::SizeOverflow { .. })
+        ));
+        assert!(matches!(
+            sample_count([1025, 1024, 1024], 1),
+            Err(VolumeError::TooLarge { .. })
+        ));
+        assert!(matches!(
+            sample_count([1, 0, 1], 1),
+            Err(VolumeError::ZeroDims { .. })
+        ));
+    }
+}
