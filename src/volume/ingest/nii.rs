@@ -18,9 +18,9 @@ use crate::volume::{CubicVolume, VolumeError};
 /// Length of a NIfTI-1 header.
 const HEADER_LEN: usize = 348;
 /// Where the magic sits in the header.
-pub(crate) const MAGIC_OFFSET: usize = 344;
+const MAGIC_OFFSET: usize = 344;
 /// Magic of a single-file NIfTI-1 (.nii).
-pub(crate) const MAGIC_SINGLE: &[u8; 4] = b"n+1\0";
+const MAGIC_SINGLE: &[u8; 4] = b"n+1\0";
 /// Magic of a header/image pair (.hdr + .img).
 const MAGIC_PAIR: &[u8; 4] = b"ni1\0";
 /// Header extensions larger than this are taken to be a broken vox_offset.
@@ -28,9 +28,12 @@ const MAX_VOX_OFFSET: f32 = (1u32 << 30) as f32;
 
 const SUPPORTED: &str = "uint8, int8, int16, uint16, int32, uint32, float32, float64";
 
-/// Whether `prefix` (the first bytes of a file, uncompressed) is a single-file NIfTI-1.
+/// Whether `prefix` (the first bytes of a file, uncompressed) is a NIfTI-1 header (a
+/// pair's header is recognised too, to be refused by name).
 pub(crate) fn has_magic(prefix: &[u8]) -> bool {
-    prefix.get(MAGIC_OFFSET..HEADER_LEN) == Some(&MAGIC_SINGLE[..])
+    prefix
+        .get(MAGIC_OFFSET..HEADER_LEN)
+        .is_some_and(|m| m == MAGIC_SINGLE || m == MAGIC_PAIR)
 }
 
 /// A NIfTI-1 volume from a stream, gzip-compressed or not (told by its first bytes).
