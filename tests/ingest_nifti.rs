@@ -262,7 +262,7 @@ fn truncated_gzip_is_reported_as_such() {
 #[test]
 fn nan_samples_name_their_index() {
     let mut values = vec![0.0; 24];
-    values[(1 * 3 + 2) * 4 + 3] = f64::NAN; // (3, 2, 1)
+    values[linear(DIMS, [3, 2, 1])] = f64::NAN;
     let file =
         Nii::new(DIMS, DType::F32, Endian::Big).file(&encode(&values, DType::F32, Endian::Big));
     let err = parse_bytes(&file, None).unwrap_err();

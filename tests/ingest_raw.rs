@@ -233,7 +233,7 @@ fn nan_and_infinite_samples_name_their_index() {
         (f64::NEG_INFINITY, "-inf"),
     ] {
         let mut values = vec![1.0; 60];
-        values[(2 * 4 + 1) * 5 + 3] = bad; // (3, 1, 2)
+        values[linear(DIMS, [3, 1, 2])] = bad;
         values[59] = f64::NAN; // a later one is not the one reported
         for dtype in [DType::F32, DType::F64] {
             let bytes = encode(&values, dtype, Endian::Little);

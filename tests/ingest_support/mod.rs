@@ -79,3 +79,8 @@ pub fn scratch_path(name: &str) -> PathBuf {
 pub fn as_f32(values: &[f64]) -> Vec<f32> {
     values.iter().map(|&v| v as f32).collect()
 }
+
+/// Position of sample (i, j, k) in an x-fastest grid of `dims`.
+pub fn linear(dims: [usize; 3], [i, j, k]: [usize; 3]) -> usize {
+    (k * dims[1] + j) * dims[0] + i
+}
