@@ -7,7 +7,9 @@
 //! data (trailing bytes are an error too), finite samples, finite positive spacing.
 //! Formats are told apart by extension (`load_path`) or by magic bytes (`parse_bytes`):
 //! NRRD starts with "NRRD", NIfTI-1 has "n+1\0" at byte 344, gzip-compressed NIfTI starts
-//! with the gzip magic 1f 8b. Anything else is raw and needs a `RawSpec`.
+//! with the gzip magic 1f 8b. Anything else is raw and needs a `RawSpec` (gzip is
+//! understood inside NIfTI and NRRD only, not around raw data). A raw spec given with a
+//! NIfTI or NRRD file is ignored: the file's own header describes it.
 
 mod gzip;
 mod lattice_raw;

@@ -36,31 +36,42 @@ impl DType {
             DType::F64 => 8,
         }
     }
+}
 
-    /// One sample from exactly `size()` bytes. 32-bit integers beyond 2²⁴ lose their
-    /// lowest bits in f32; f64 is rounded (and overflows to ±inf, caught later).
-    #[inline]
-    fn decode(self, b: &[u8], endian: Endian) -> f64 {
-        macro_rules! num {
-            ($t:ty, $n:expr) => {{
+/// Appends the samples in `bytes` (a whole number of them) to `out`, scaled. One loop per
+/// type and byte order, chosen once per chunk, so the inner loop stays branch-free.
+/// 32-bit integers beyond 2²⁴ lose their lowest bits in f32; f64 is rounded and
+/// overflows to ±inf (refused later as not finite).
+fn decode_into(bytes: &[u8], dtype: DType, endian: Endian, scale: Scale, out: &mut Vec<f32>) {
+    macro_rules! run {
+        ($t:ty, $n:expr, $from:ident) => {{
+            let values = bytes.chunks_exact($n).map(|c| {
                 let mut a = [0u8; $n];
-                a.copy_from_slice(b);
-                match endian {
-                    Endian::Little => <$t>::from_le_bytes(a) as f64,
-                    Endian::Big => <$t>::from_be_bytes(a) as f64,
-                }
-            }};
-        }
-        match self {
-            DType::U8 => b[0] as f64,
-            DType::I8 => b[0] as i8 as f64,
-            DType::U16 => num!(u16, 2),
-            DType::I16 => num!(i16, 2),
-            DType::U32 => num!(u32, 4),
-            DType::I32 => num!(i32, 4),
-            DType::F32 => num!(f32, 4),
-            DType::F64 => num!(f64, 8),
-        }
+                a.copy_from_slice(c);
+                <$t>::$from(a)
+            });
+            if scale == Scale::IDENTITY {
+                out.extend(values.map(|v| v as f32));
+            } else {
+                out.extend(values.map(|v| (v as f64 * scale.slope + scale.inter) as f32));
+            }
+        }};
+    }
+    match (dtype, endian) {
+        (DType::U8, _) => run!(u8, 1, from_le_bytes),
+        (DType::I8, _) => run!(i8, 1, from_le_bytes),
+        (DType::U16, Endian::Little) => run!(u16, 2, from_le_bytes),
+        (DType::U16, Endian::Big) => run!(u16, 2, from_be_bytes),
+        (DType::I16, Endian::Little) => run!(i16, 2, from_le_bytes),
+        (DType::I16, Endian::Big) => run!(i16, 2, from_be_bytes),
+        (DType::U32, Endian::Little) => run!(u32, 4, from_le_bytes),
+        (DType::U32, Endian::Big) => run!(u32, 4, from_be_bytes),
+        (DType::I32, Endian::Little) => run!(i32, 4, from_le_bytes),
+        (DType::I32, Endian::Big) => run!(i32, 4, from_be_bytes),
+        (DType::F32, Endian::Little) => run!(f32, 4, from_le_bytes),
+        (DType::F32, Endian::Big) => run!(f32, 4, from_be_bytes),
+        (DType::F64, Endian::Little) => run!(f64, 8, from_le_bytes),
+        (DType::F64, Endian::Big) => run!(f64, 8, from_be_bytes),
     }
 }
 
@@ -152,10 +163,7 @@ pub(crate) fn read_samples<R: Read>(
         if filled < want {
             return Err(VolumeError::ByteCount { expected, got }.into());
         }
-        out.extend(buf[..filled].chunks_exact(size).map(|b| {
-            let v = dtype.decode(b, endian);
-            (v * scale.slope + scale.inter) as f32
-        }));
+        decode_into(&buf[..filled], dtype, endian, scale, &mut out);
     }
     let trailing = io::copy(&mut (&mut reader).take(TRAILING_COUNT_CAP), &mut io::sink())
         .map_err(ReadFailure::Io)?;
@@ -262,8 +270,27 @@ mod tests {
         for (dtype, le, want) in cases {
             assert_eq!(le.len(), dtype.size());
             let be: Vec<u8> = le.iter().rev().copied().collect();
-            assert_eq!(dtype.decode(&le, Endian::Little), want, "{dtype:?} little");
-            assert_eq!(dtype.decode(&be, Endian::Big), want, "{dtype:?} big");
+            for (bytes, endian) in [(le, Endian::Little), (be, Endian::Big)] {
+                let mut out = Vec::new();
+                decode_into(&bytes, dtype, endian, Scale::IDENTITY, &mut out);
+                assert_eq!(out, vec![want as f32], "{dtype:?} {endian:?}");
+                out.clear();
+                decode_into(
+                    &bytes,
+                    dtype,
+                    endian,
+                    Scale {
+                        slope: 2.0,
+                        inter: 1.0,
+                    },
+                    &mut out,
+                );
+                assert_eq!(
+                    out,
+                    vec![(want * 2.0 + 1.0) as f32],
+                    "{dtype:?} {endian:?} scaled"
+                );
+            }
         }
     }
 
