@@ -225,6 +225,22 @@ proptest! {
 }
 
 #[test]
+fn marschner_lobb_ray_grazing_a_ripple_crest() {
+    // Found by proptest: the first crossing is a chord shorter than the probe step.
+    let f = marschner_lobb();
+    let u = [
+        0.20965537570263046,
+        0.35268196342356745,
+        0.8540540087274525,
+        0.5724984559153682,
+        0.2088988230121419,
+        0.0,
+    ];
+    let (o, d) = ray(f.as_ref(), u);
+    check_ray("marschner_lobb", f.as_ref(), o, d, 2e-3).unwrap();
+}
+
+#[test]
 fn rays_that_miss_and_grazing_rays() {
     let s = sphere();
     // Parallel to x, 10.5 from the centre in y: misses; 9.5: hits at x = 15 − √(100 − 90.25).

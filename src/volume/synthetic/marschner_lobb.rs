@@ -5,14 +5,15 @@
 //!
 //! with world x mapped to u = −1 + 2x/(n − 1) per axis; usual iso ½.
 //!
-//! Ray test: the crossing is bracketed by a march whose step is at most 1/16 of the
-//! shortest ripple wavelength (and longer only where the Lipschitz bound of ρ proves no
-//! crossing can be skipped), then bisected to adjacent floats.
+//! Ray test: a march probing every 1/16 of the shortest ripple wavelength (jumping
+//! further where the Lipschitz bound of ρ proves no crossing), each probe step proved
+//! crossing-free by the bound on ρ's second derivative or halved until the crossing shows;
+//! then bisection to adjacent floats. Grazing hits of a ripple crest are not skipped.
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
-use super::ray::{clip_to_box, closing_hit, first_crossing, surface_hit};
-use super::vec3::{at, norm};
+use super::ray::{clip_to_box, closing_hit, first_crossing_curved, surface_hit};
+use super::vec3::{at, dot, norm};
 use super::{AnalyticField, Hit};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,6 +37,15 @@ impl MarschnerLobb {
     /// Bound on |∇_u ρ|: |∂ρ/∂u_z| ≤ (π/2)/(2(1+α)), |∂ρ/∂r| ≤ απ² f_M/(2(1+α)).
     fn lipschitz_unit(&self) -> f64 {
         FRAC_PI_2.hypot(self.alpha * PI * PI * self.fm) / (2.0 * (1.0 + self.alpha))
+    }
+
+    /// Bound on the second directional derivative of ρ in u-space (unit direction e):
+    /// with Φ = 2π f_M cos(πr/2), |Φ'| ≤ π² f_M and |Φ''| ≤ π³ f_M/2, so
+    /// |d²cos Φ/dr²| ≤ π⁴f_M² + π³f_M/2 and the radial term |(cos Φ)'/r| ≤ π³f_M/2; the z
+    /// term adds π²/4.
+    fn curvature_unit(&self) -> f64 {
+        let (a, f) = (self.alpha, self.fm);
+        (a * (PI.powi(4) * f * f + PI.powi(3) * f) + PI * PI / 4.0) / (2.0 * (1.0 + a))
     }
 
     /// The march step in u-space: 1/16 of the shortest ripple wavelength 2/(π f_M) (the
@@ -104,10 +114,15 @@ impl AnalyticField for MarschnerLobb {
         if speed == 0.0 {
             return None;
         }
-        let dense = self.unit_step() / speed;
+        let probe = self.unit_step() / speed;
         let lipschitz = self.lipschitz_unit() * speed;
-        let step = |gv: f64| dense.max(-gv / lipschitz);
-        let t = first_crossing(g, seg.t0, seg.t1, step)?;
+        let curvature = self.curvature_unit() * speed * speed;
+        let slope_of = |t: f64| {
+            let x = at(origin, dir, t);
+            (self.value(x) - iso, dot(self.gradient(x), dir))
+        };
+        let safe = |gv: f64| -gv / lipschitz;
+        let t = first_crossing_curved(slope_of, seg.t0, seg.t1, probe, curvature, safe)?;
         Some(surface_hit(self, origin, dir, t))
     }
 }

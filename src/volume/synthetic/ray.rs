@@ -125,6 +125,80 @@ pub fn first_crossing(
     None
 }
 
+/// The first t in [lo, hi] where g(t) ≥ 0 for a g with |g''| ≤ `curvature`, given
+/// `slope_of` returning (g, g') at t. Jumps by `safe_step(g)` where that is ≥ `probe`
+/// (a length over which g provably stays < 0); otherwise probes steps of `probe` and
+/// proves each crossing-free from the two tangent parabolas at its ends, halving a step
+/// where the proof fails. No crossing is skipped, however thin (up to rounding).
+pub fn first_crossing_curved(
+    slope_of: impl Fn(f64) -> (f64, f64),
+    lo: f64,
+    hi: f64,
+    probe: f64,
+    curvature: f64,
+    safe_step: impl Fn(f64) -> f64,
+) -> Option<f64> {
+    let g = |t: f64| slope_of(t).0;
+    let (mut a, (mut ga, mut sa)) = (lo, slope_of(lo));
+    if ga >= 0.0 {
+        return Some(lo);
+    }
+    for _ in 0..MAX_STEPS {
+        if a >= hi {
+            return None;
+        }
+        let safe = safe_step(ga);
+        let jump = safe >= probe;
+        let b = (a + if jump { safe } else { probe }).min(hi);
+        let b = if b > a { b } else { hi };
+        let (gb, sb) = slope_of(b);
+        if gb >= 0.0 {
+            return Some(bisect(&g, a, b));
+        }
+        if !jump {
+            let ends = [(a, ga, sa), (b, gb, sb)];
+            if let Some(t) = hidden_crossing(&slope_of, ends, curvature, 0) {
+                return Some(t);
+            }
+        }
+        (a, ga, sa) = (b, gb, sb);
+    }
+    None
+}
+
+/// A crossing inside [a, b] where g(a), g(b) < 0, if the tangent parabolas
+/// g(a) + g'(a)(t − a) + M(t − a)²/2 and the same from b (upper bounds of g) do not
+/// prove there is none: then halve and look again (to 60 levels).
+fn hidden_crossing(
+    slope_of: &impl Fn(f64) -> (f64, f64),
+    ends: [(f64, f64, f64); 2],
+    m: f64,
+    depth: u32,
+) -> Option<f64> {
+    let [(a, ga, sa), (b, gb, sb)] = ends;
+    let h = b - a;
+    // The two parabolas differ by a linear function of τ = t − a; the bound's maximum
+    // on [a, b] is at an end (< 0) or where they cross.
+    let offset = ga - gb + sb * h - 0.5 * m * h * h;
+    let rate = sa - sb + m * h;
+    let tau = -offset / rate;
+    let bound = if rate != 0.0 && tau > 0.0 && tau < h {
+        ga + sa * tau + 0.5 * m * tau * tau
+    } else {
+        ga.max(gb)
+    };
+    let mid = 0.5 * (a + b);
+    if bound < 0.0 || depth >= 60 || mid <= a || mid >= b {
+        return None;
+    }
+    let (gm, sm) = slope_of(mid);
+    if gm >= 0.0 {
+        return Some(bisect(&|t| slope_of(t).0, a, mid));
+    }
+    hidden_crossing(slope_of, [(a, ga, sa), (mid, gm, sm)], m, depth + 1)
+        .or_else(|| hidden_crossing(slope_of, [(mid, gm, sm), (b, gb, sb)], m, depth + 1))
+}
+
 /// Bisection of [a, b] with g(a) < 0 ≤ g(b), to adjacent floats; returns the inside end.
 pub fn bisect(g: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
     for _ in 0..200 {
@@ -161,6 +235,16 @@ mod tests {
         assert_eq!((inside.t0, inside.t1, inside.entry_face), (0.0, 1.0, None));
         assert!(clip_to_box([5.0, 1.0, 1.0], [0.0, 1.0, 0.0], [4.0; 3], 0.0, 9.0).is_none());
         assert!(clip_to_box([f64::NAN, 1.0, 1.0], [0.0, 1.0, 0.0], [4.0; 3], 0.0, 9.0).is_none());
+    }
+
+    #[test]
+    fn curved_march_finds_a_crossing_thinner_than_its_step() {
+        // g = −(t − 0.5)² + 1e-6: above 0 only on a chord of 0.002, probes every 0.1.
+        let f = |t: f64| (1e-6 - (t - 0.5) * (t - 0.5), -2.0 * (t - 0.5));
+        let t = first_crossing_curved(f, 0.05, 1.0, 0.1, 2.0, |_| 0.0).unwrap();
+        assert!((t - 0.499).abs() < 1e-12, "{t}");
+        let miss = |t: f64| (-1e-6 - (t - 0.5) * (t - 0.5), -2.0 * (t - 0.5));
+        assert!(first_crossing_curved(miss, 0.05, 1.0, 0.1, 2.0, |_| 0.0).is_none());
     }
 
     #[test]
