@@ -4,5 +4,5 @@
 //! `lattice` → `volume` → `surface` → `render` → `job` → `server`.
 
 pub mod lattice;
-pub mod volume;
 pub mod surface;
+pub mod volume;

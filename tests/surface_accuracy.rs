@@ -59,8 +59,18 @@ fn errors(
     }
 }
 
-fn build(volume: &LatticeVolume, field: &dyn ScalarField, moments: bool, world_max: [f64; 3]) -> Surface {
-    let params = SurfaceParams { iso: 0.5, offset: 0.0, world_max };
+fn build(
+    volume: &LatticeVolume,
+    field: &dyn ScalarField,
+    moments: bool,
+    world_max: [f64; 3],
+    offset: f64,
+) -> Surface {
+    let params = SurfaceParams {
+        iso: 0.5,
+        offset,
+        world_max,
+    };
     if moments {
         let op = MomentOperator::for_lattice(&volume.lattice);
         Surface::build(volume, &EstimatorSource::Moments(&op), &params).unwrap()
@@ -69,23 +79,34 @@ fn build(volume: &LatticeVolume, field: &dyn ScalarField, moments: bool, world_m
     }
 }
 
-fn sphere_errors(kind: LatticeKind, moments: bool) -> Errors {
+fn sphere_surface(kind: LatticeKind, moments: bool, offset: f64) -> Surface {
     let spec = SyntheticSpec::new(
         [64; 3],
-        Shape::Sphere { radius: 20.0, center: [31.5; 3] },
+        Shape::Sphere {
+            radius: 20.0,
+            center: [31.5; 3],
+        },
     )
     .unwrap();
     let volume = sample_on_lattice(&spec, kind, 1.0).unwrap();
     let field = spec.field();
-    let s = build(&volume, &AnalyticScalarField(field.as_ref()), moments, spec.world_max());
+    let f = AnalyticScalarField(field.as_ref());
+    build(&volume, &f, moments, spec.world_max(), offset)
+}
+
+fn sphere_truth(radius: f64) -> impl Fn([f64; 3]) -> (f64, [f64; 3]) {
+    move |x| {
+        let v = [x[0] - 31.5, x[1] - 31.5, x[2] - 31.5];
+        let r = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        (radius - r, v.map(|c| c / r))
+    }
+}
+
+fn sphere_errors(kind: LatticeKind, moments: bool) -> Errors {
     errors(
-        &s,
-        |x| {
-            let v = [x[0] - 31.5, x[1] - 31.5, x[2] - 31.5];
-            let r = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
-            (20.0 - r, v.map(|c| c / r))
-        },
-        spec.world_max(),
+        &sphere_surface(kind, moments, 0.0),
+        sphere_truth(20.0),
+        [63.0; 3],
     )
 }
 
@@ -104,4 +125,176 @@ fn sphere_moment_estimator_meets_its_goal_on_bcc() {
     println!("sphere r=20, 64³, BCC ρ=1, moments: {e:?}");
     assert!(e.dist_p95 <= 0.08, "{e:?}");
     assert!(e.normal_p95 <= 2.0, "{e:?}");
+}
+
+/// A planar tanh edge v = ½ + ½·tanh(n·x − c) (width 1, like the synthetic volumes).
+struct Plane {
+    n: [f64; 3],
+    c: f64,
+}
+
+impl ScalarField for Plane {
+    fn value_gradient(&self, x: [f64; 3]) -> (f64, [f64; 3]) {
+        let s = self.n[0] * x[0] + self.n[1] * x[1] + self.n[2] * x[2] - self.c;
+        let t = s.tanh();
+        (0.5 + 0.5 * t, self.n.map(|c| 0.5 * (1.0 - t * t) * c))
+    }
+}
+
+fn plane_errors(kind: LatticeKind, moments: bool) -> Errors {
+    let world_max = [24.0; 3];
+    let placement = place_with_density(kind, 1.0, [1.0; 3], world_max).unwrap();
+    let (mut dist, mut normal) = (Vec::new(), Vec::new());
+    let mut cells = 0;
+    // 12 orientations × 5 sub-voxel offsets.
+    for i in 0..12 {
+        let z = 1.0 - 2.0 * (i as f64 + 0.5) / 12.0;
+        let phi = 2.399963 * i as f64;
+        let r = (1.0 - z * z).sqrt();
+        let n = [r * phi.cos(), r * phi.sin(), z];
+        for j in 0..5 {
+            let c = n.iter().sum::<f64>() * 12.0 + j as f64 * 0.2;
+            let plane = Plane { n, c };
+            let lattice = placement.lattice;
+            let grid = LatticeGrid::from_fn(placement.layout.clone(), |p| {
+                plane.value(lattice.point_to_world(p)) as f32
+            });
+            let volume = LatticeVolume { lattice, grid };
+            let s = build(&volume, &plane, moments, world_max, 0.0);
+            let e = errors(
+                &s,
+                |x| (n[0] * x[0] + n[1] * x[1] + n[2] * x[2] - c, n.map(|v| -v)),
+                world_max,
+            );
+            dist.push(e.dist_p95);
+            normal.push(e.normal_p95);
+            cells += e.cells;
+        }
+    }
+    let max = |v: &[f64]| v.iter().cloned().fold(0.0, f64::max);
+    Errors {
+        dist_mean: dist.iter().sum::<f64>() / dist.len() as f64,
+        dist_p95: max(&dist),
+        dist_max: max(&dist),
+        normal_mean: normal.iter().sum::<f64>() / normal.len() as f64,
+        normal_p95: max(&normal),
+        cells,
+    }
+}
+
+#[test]
+fn planes_at_many_offsets_and_orientations() {
+    // Figures: the worst p95 over 60 planes, in cube sides and degrees.
+    for kind in LatticeKind::ALL {
+        let g = plane_errors(kind, false);
+        let m = plane_errors(kind, true);
+        println!("planes {kind}: gradient {g:?}\nplanes {kind}: moments {m:?}");
+        // Measured (worst p95 over the planes): gradient 0.0039 cube sides (the int8 step)
+        // and ≤ 0.18°; moments CC 0.134 / 0.85°, BCC 0.019 / 2.5°, FCC 0.017 / 3.5°. The
+        // moment normals tilt because the band cells around a cell are not symmetric about
+        // the normal and the operator's residual bias is not linear in the distance.
+        let (md, mn) = match kind {
+            LatticeKind::Cc => (0.15, 1.0),
+            LatticeKind::Bcc => (0.025, 3.0),
+            LatticeKind::Fcc => (0.025, 4.0),
+        };
+        assert!(
+            g.dist_p95 <= 0.0045 && g.normal_p95 <= 0.25,
+            "{kind} gradient {g:?}"
+        );
+        assert!(
+            m.dist_p95 <= md && m.normal_p95 <= mn,
+            "{kind} moments {m:?}"
+        );
+    }
+}
+
+#[test]
+fn torus_accuracy() {
+    let spec = SyntheticSpec::new(
+        [64; 3],
+        Shape::Torus {
+            major_radius: 18.0,
+            minor_radius: 8.0,
+            center: [31.5; 3],
+        },
+    )
+    .unwrap();
+    for kind in LatticeKind::ALL {
+        let volume = sample_on_lattice(&spec, kind, 1.0).unwrap();
+        let field = spec.field();
+        let truth = |x: [f64; 3]| {
+            let v = [x[0] - 31.5, x[1] - 31.5, x[2] - 31.5];
+            let rho = (v[0] * v[0] + v[1] * v[1]).sqrt();
+            let ring = [v[0] * 18.0 / rho, v[1] * 18.0 / rho, 0.0];
+            let w = [v[0] - ring[0], v[1] - ring[1], v[2]];
+            let d = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+            (8.0 - d, w.map(|c| c / d))
+        };
+        for moments in [false, true] {
+            let s = build(
+                &volume,
+                &AnalyticScalarField(field.as_ref()),
+                moments,
+                spec.world_max(),
+                0.0,
+            );
+            let e = errors(&s, truth, spec.world_max());
+            println!("torus R=18 r=8, 64³, {kind} ρ=1, moments={moments}: {e:?}");
+            // Measured p95: gradient 0.0037 cube sides, 0.95° (CC), 1.01° (BCC), 1.26° (FCC);
+            // moments 0.12 / 1.6° (CC), 0.090 / 1.2° (BCC), 0.094 / 1.6° (FCC). The tube's
+            // radius is only 6.3 cube sides on BCC: the plane fit of the normals sees its
+            // curvature.
+            let (d, n) = match (moments, kind) {
+                (false, LatticeKind::Fcc) => (0.0045, 1.4),
+                (false, _) => (0.0045, 1.1),
+                (true, LatticeKind::Cc) => (0.14, 1.8),
+                (true, _) => (0.11, 1.8),
+            };
+            assert!(
+                e.dist_p95 <= d && e.normal_p95 <= n,
+                "{kind} {moments} {e:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn quantisation_error_is_at_most_half_a_step() {
+    use latticeray::surface::{dequantize, quantize};
+    for i in -20000..=20000 {
+        let d = i as f64 / 20000.0;
+        assert!(
+            (dequantize(quantize(d)) - d).abs() <= 0.5 / 127.0 + 1e-12,
+            "{d}"
+        );
+    }
+    assert_eq!(quantize(5.0), 127);
+    assert_eq!(quantize(-5.0), -128);
+    assert_eq!(quantize(f64::NAN), 0);
+}
+
+#[test]
+fn a_small_offset_moves_only_coefficients() {
+    let base = sphere_surface(LatticeKind::Bcc, false, 0.0);
+    let moved = sphere_surface(LatticeKind::Bcc, false, 0.3);
+    assert!(!moved.reclassified);
+    let before: Vec<_> = base.band().points().collect();
+    let after: Vec<_> = moved.band().points().collect();
+    assert_eq!(before, after);
+    let e = errors(&moved, sphere_truth(20.3), [63.0; 3]);
+    assert!(e.dist_p95 <= 0.005, "{e:?}");
+}
+
+#[test]
+fn a_large_offset_reclassifies() {
+    for offset in [2.5, -3.0] {
+        let moved = sphere_surface(LatticeKind::Bcc, false, offset);
+        assert!(moved.reclassified);
+        let e = errors(&moved, sphere_truth(20.0 + offset), [63.0; 3]);
+        assert!(
+            e.dist_p95 <= 0.0045 && e.normal_p95 <= 0.6,
+            "{offset}: {e:?}"
+        );
+    }
 }

@@ -6,7 +6,9 @@
 use std::collections::{HashMap, HashSet};
 
 use latticeray::lattice::{Lattice, LatticeGrid, LatticeKind, LatticeLayout};
-use latticeray::surface::{Classification, EstimatorSource, MomentOperator, Surface, SurfaceParams};
+use latticeray::surface::{
+    Classification, EstimatorSource, MomentOperator, Surface, SurfaceParams,
+};
 use latticeray::volume::LatticeVolume;
 
 /// Voronoi vertices of the origin's cell in doubled lattice units (so they are integers),
@@ -59,7 +61,11 @@ fn object_surface(cls: &Classification) -> SurfaceCount {
     let layout = cls.layout();
     let kind = layout.kind();
     let (verts, edge2) = vertices2(kind);
-    let mut out = SurfaceCount { faces: 0, edges: HashMap::new(), vertices: HashSet::new() };
+    let mut out = SurfaceCount {
+        faces: 0,
+        edges: HashMap::new(),
+        vertices: HashSet::new(),
+    };
     for i in 0..layout.len() {
         let p = layout.point(i);
         if !cls.is_object(p) {
@@ -90,9 +96,15 @@ fn object_surface(cls: &Classification) -> SurfaceCount {
     out
 }
 
-fn classification(kind: LatticeKind, n: i64, inside: impl Fn([f64; 3]) -> bool + Sync) -> Classification {
+fn classification(
+    kind: LatticeKind,
+    n: i64,
+    inside: impl Fn([f64; 3]) -> bool + Sync,
+) -> Classification {
     let layout = LatticeLayout::new(kind, [0; 3], [n; 3]).unwrap();
-    Classification::from_grid(LatticeGrid::from_fn(layout, |p| inside(p.map(|c| c as f64))))
+    Classification::from_grid(LatticeGrid::from_fn(layout, |p| {
+        inside(p.map(|c| c as f64))
+    }))
 }
 
 #[test]
@@ -110,7 +122,11 @@ fn every_surface_edge_is_shared_by_exactly_two_faces_for_random_objects() {
             let surf = object_surface(&cls);
             assert!(surf.faces > 100);
             let bad: Vec<_> = surf.edges.iter().filter(|(_, &c)| c != 2).collect();
-            assert!(bad.is_empty(), "{kind} seed {seed}: {} edges not shared by two faces", bad.len());
+            assert!(
+                bad.is_empty(),
+                "{kind} seed {seed}: {} edges not shared by two faces",
+                bad.len()
+            );
         }
     }
 }
@@ -119,7 +135,9 @@ fn every_surface_edge_is_shared_by_exactly_two_faces_for_random_objects() {
 fn cubic_grid_surfaces_are_not_always_closed_manifolds() {
     // The contrast the paper draws: on CC two cubes meeting along an edge give an edge
     // shared by four surface faces.
-    let cls = classification(LatticeKind::Cc, 4, |x| x == [1.0, 1.0, 1.0] || x == [2.0, 2.0, 1.0]);
+    let cls = classification(LatticeKind::Cc, 4, |x| {
+        x == [1.0, 1.0, 1.0] || x == [2.0, 2.0, 1.0]
+    });
     let surf = object_surface(&cls);
     assert!(surf.edges.values().any(|&c| c == 4));
 }
@@ -159,7 +177,11 @@ fn the_band_is_exactly_the_cells_touching_a_surface_face() {
         });
         let volume = LatticeVolume { lattice, grid };
         let op = MomentOperator::for_lattice(&lattice);
-        let params = SurfaceParams { iso: 0.5, offset: 0.0, world_max: [12.0; 3] };
+        let params = SurfaceParams {
+            iso: 0.5,
+            offset: 0.0,
+            world_max: [12.0; 3],
+        };
         let surface = Surface::build(&volume, &EstimatorSource::Moments(&op), &params).unwrap();
         let cls = surface.classification();
         let mut expected = HashSet::new();
@@ -175,7 +197,10 @@ fn the_band_is_exactly_the_cells_touching_a_surface_face() {
         }
         let band: HashSet<[i64; 3]> = surface.band().points().collect();
         assert_eq!(band, expected, "{kind}");
-        assert!(band.iter().any(|p| p[0] < 0), "{kind}: no band cell outside the box");
+        assert!(
+            band.iter().any(|p| p[0] < 0),
+            "{kind}: no band cell outside the box"
+        );
         for p in &band {
             assert!(surface.band().coefficient(*p).is_some());
         }

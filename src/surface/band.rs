@@ -77,7 +77,11 @@ impl SurfaceBand {
             keys.push(k);
             coeffs.push(c);
         }
-        SurfaceBand { keys, coeffs, slots }
+        SurfaceBand {
+            keys,
+            coeffs,
+            slots,
+        }
     }
 
     pub fn len(&self) -> usize {

@@ -66,21 +66,26 @@ impl Surface {
             params,
         };
         let keys = band_keys(&classification);
-        let distances: Vec<Option<f64>> = keys.par_iter().map(|&k| estimator.distance(unpack(k))).collect();
+        let distances: Vec<Option<f64>> = keys
+            .par_iter()
+            .map(|&k| estimator.distance(unpack(k)))
+            .collect();
         let offset = params.offset;
         let inradius = inradius(&lattice);
-        let keeps_classes = offset.abs() < inradius
-            && keys.iter().zip(&distances).all(|(&k, d)| {
-                let inside = classification.is_object(unpack(k));
-                d.is_none_or(|d| ((d + offset) >= 0.0) == inside)
-            });
+        // Paper, section 4: a displacement below the voxel size changes only the
+        // coefficients. Below the cell's inradius the moved zero crossing stays inside the
+        // band's cells, so the renderer, which refines around class changes from the band
+        // coefficients, still finds it; a larger offset reclassifies.
+        let keeps_classes = offset.abs() < inradius;
         let surface = if offset == 0.0 || keeps_classes {
             Self::from_distances(lattice, classification, &keys, &distances, offset)
         } else {
             let moved = reclassify(&estimator, &classification, &keys, offset, inradius);
             let keys = band_keys(&moved);
-            let distances: Vec<Option<f64>> =
-                keys.par_iter().map(|&k| estimator.distance(unpack(k))).collect();
+            let distances: Vec<Option<f64>> = keys
+                .par_iter()
+                .map(|&k| estimator.distance(unpack(k)))
+                .collect();
             let mut s = Self::from_distances(lattice, moved, &keys, &distances, offset);
             s.reclassified = true;
             s
@@ -174,8 +179,8 @@ impl CellEstimator<'_> {
         let iso = self.params.iso;
         match self.source {
             EstimatorSource::Gradient(field) => {
-                // The surface is within two cube sides of a band cell.
-                let reach = 2.0 * self.volume.lattice.spacing();
+                // The surface is within two cube sides of a band cell, plus the offset.
+                let reach = 2.0 * self.volume.lattice.spacing() + self.params.offset.abs();
                 gradient::estimate(*field, self.volume.lattice.point_to_world(p), iso, reach)
             }
             EstimatorSource::Moments(op) => op.estimate(&self.volume.grid, p, iso),
@@ -187,7 +192,9 @@ impl CellEstimator<'_> {
     fn distance(&self, p: [i64; 3]) -> Option<f64> {
         let x = self.volume.lattice.point_to_world(p);
         let w = self.params.world_max;
-        let to_box = (0..3).map(|a| x[a].min(w[a] - x[a])).fold(f64::INFINITY, f64::min);
+        let to_box = (0..3)
+            .map(|a| x[a].min(w[a] - x[a]))
+            .fold(f64::INFINITY, f64::min);
         let d = self.estimate(p)?.distance;
         Some(d.min(to_box))
     }
@@ -257,7 +264,10 @@ fn reclassify(
         }
         frontier = next;
     }
-    let cells: Vec<BandKey> = reach.into_keys().filter(|&k| layout.contains(unpack(k))).collect();
+    let cells: Vec<BandKey> = reach
+        .into_keys()
+        .filter(|&k| layout.contains(unpack(k)))
+        .collect();
     let classes: Vec<(usize, bool)> = cells
         .par_iter()
         .filter_map(|&k| {

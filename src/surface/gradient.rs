@@ -26,14 +26,17 @@ fn along(x: [f64; 3], n: [f64; 3], s: f64) -> [f64; 3] {
 pub fn estimate(field: &dyn ScalarField, x: [f64; 3], iso: f64, reach: f64) -> Option<Estimate> {
     let (v0, g0) = field.value_gradient(x);
     let m0 = norm(g0);
-    if !(m0 > FLAT) || !v0.is_finite() {
+    if m0.is_nan() || m0 <= FLAT || !v0.is_finite() {
         return None;
     }
     // n points up the gradient, into the object; f(s) = v(x − s·n) − iso falls with s.
     let n = g0.map(|c| c / m0);
     let f0 = v0 - iso;
     if f0 == 0.0 {
-        return Some(Estimate { distance: 0.0, normal: n.map(|c| -c) });
+        return Some(Estimate {
+            distance: 0.0,
+            normal: n.map(|c| -c),
+        });
     }
     // Bracket the root: f(0) = f0, and the far end of the reach on f0's side.
     let far = reach.copysign(f0);
@@ -65,8 +68,15 @@ pub fn estimate(field: &dyn ScalarField, x: [f64; 3], iso: f64, reach: f64) -> O
     }
     let g = field.value_gradient(along(x, n, s)).1;
     let m = norm(g);
-    let normal = if m > FLAT { g.map(|c| -c / m) } else { n.map(|c| -c) };
-    Some(Estimate { distance: s, normal })
+    let normal = if m > FLAT {
+        g.map(|c| -c / m)
+    } else {
+        n.map(|c| -c)
+    };
+    Some(Estimate {
+        distance: s,
+        normal,
+    })
 }
 
 /// f(s) and f'(s) = −∇v·n at x − s·n.

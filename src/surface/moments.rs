@@ -149,7 +149,7 @@ impl MomentOperator {
     /// window with no first moment.
     fn edge(&self, m: &Moments) -> Option<(f64, [f64; 3])> {
         let m1 = norm(m.m1);
-        if !(m1 > 1e-12 * m.m0.abs().max(1e-300)) {
+        if m1.is_nan() || m1 <= 1e-12 * m.m0.abs().max(1e-300) {
             return None;
         }
         let n = m.m1.map(|c| c / m1);
@@ -174,7 +174,11 @@ impl MomentOperator {
         }
         let i = t.partition_point(|e| e.0 < l).clamp(1, t.len() - 1);
         let (a, b) = (t[i - 1], t[i]);
-        let f = if b.0 > a.0 { (l - a.0) / (b.0 - a.0) } else { 0.0 };
+        let f = if b.0 > a.0 {
+            (l - a.0) / (b.0 - a.0)
+        } else {
+            0.0
+        };
         Some(a.1 + f * (b.1 - a.1))
     }
 
@@ -185,7 +189,11 @@ impl MomentOperator {
         let layout = values.layout();
         let data = values.data();
         let at = |tap: &Tap| {
-            let q = [p[0] + tap.offset[0], p[1] + tap.offset[1], p[2] + tap.offset[2]];
+            let q = [
+                p[0] + tap.offset[0],
+                p[1] + tap.offset[1],
+                p[2] + tap.offset[2],
+            ];
             layout.index(q).map(|i| data[i] as f64)
         };
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);

@@ -27,7 +27,9 @@ impl NormalFit {
                 for k in -reach..=reach {
                     let off = [i, j, k];
                     let w = off.map(|c| c as f64 * h);
-                    if lattice.kind.contains(off) && (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt() <= r {
+                    if lattice.kind.contains(off)
+                        && (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt() <= r
+                    {
                         taps.push((off, w));
                     }
                 }
@@ -45,7 +47,9 @@ impl NormalFit {
         let mut count = 0;
         for (off, w) in &self.taps {
             let q = [p[0] + off[0], p[1] + off[1], p[2] + off[2]];
-            let Some(c) = band.coefficient(q) else { continue };
+            let Some(c) = band.coefficient(q) else {
+                continue;
+            };
             if is_saturated(c) {
                 continue;
             }
@@ -78,10 +82,11 @@ pub(crate) fn solve4(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> Option<[f64; 4]> 
         }
         a.swap(col, piv);
         b.swap(col, piv);
+        let pivot_row = a[col];
         for r in col + 1..4 {
-            let f = a[r][col] / a[col][col];
-            for c in col..4 {
-                a[r][c] -= f * a[col][c];
+            let f = a[r][col] / pivot_row[col];
+            for (x, p) in a[r][col..].iter_mut().zip(&pivot_row[col..]) {
+                *x -= f * p;
             }
             b[r] -= f * b[col];
         }
