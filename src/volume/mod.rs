@@ -7,6 +7,7 @@ mod error;
 pub mod ingest;
 mod lattice_volume;
 pub mod placement;
+pub mod resample;
 pub mod synthetic;
 
 pub use cubic::CubicVolume;

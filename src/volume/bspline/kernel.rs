@@ -1,0 +1,116 @@
+//! The cubic B-spline β³ on a line of n coefficients: the four weights of a position,
+//! their derivatives, and the mirror-symmetric extension of the coefficient indices.
+
+/// The four weights of coefficients i−1, i, i+1, i+2 at position i + t, t ∈ [0, 1].
+#[inline]
+pub fn weights(t: f64) -> [f64; 4] {
+    let s = 1.0 - t;
+    let t2 = t * t;
+    let t3 = t2 * t;
+    [
+        s * s * s / 6.0,
+        (4.0 - 6.0 * t2 + 3.0 * t3) / 6.0,
+        (1.0 + 3.0 * t + 3.0 * t2 - 3.0 * t3) / 6.0,
+        t3 / 6.0,
+    ]
+}
+
+/// d/dt of `weights(t)`.
+#[inline]
+pub fn derivative_weights(t: f64) -> [f64; 4] {
+    let s = 1.0 - t;
+    [
+        -0.5 * s * s,
+        1.5 * t * t - 2.0 * t,
+        0.5 + t - 1.5 * t * t,
+        0.5 * t * t,
+    ]
+}
+
+/// Index j of the mirror-symmetric extension (c[−j] = c[j], c[n−1+j] = c[n−1−j], period
+/// 2n−2) of a line of n ≥ 1 coefficients, folded back into [0, n).
+#[inline]
+pub fn mirror(j: i64, n: usize) -> usize {
+    if n == 1 {
+        return 0;
+    }
+    let last = n as i64 - 1;
+    let r = j.rem_euclid(2 * last);
+    (if r <= last { r } else { 2 * last - r }) as usize
+}
+
+/// The cell i and fraction t of coordinate u (in samples) on a line of n samples, with u
+/// clamped to [0, n−1]: i ∈ [0, max(n−2, 0)], so the far end is i = n−2, t = 1.
+/// A NaN coordinate gives a NaN fraction (and so NaN weights), never a panic.
+#[inline]
+pub fn locate(u: f64, n: usize) -> (i64, f64) {
+    let u = u.clamp(0.0, (n - 1) as f64);
+    let i = (u.floor() as i64).min(n as i64 - 2).max(0);
+    (i, u - i as f64)
+}
+
+/// Everything one output coordinate needs on one axis: the four (mirrored) coefficient
+/// indices, the value weights, and the derivative weights already scaled to world units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tap {
+    pub index: [usize; 4],
+    pub w: [f32; 4],
+    pub dw: [f32; 4],
+}
+
+impl Tap {
+    /// The tap of coordinate `u` (in samples) on a line of `n` samples; `derivative_scale`
+    /// turns d/du into the wanted unit (1/spacing for world units).
+    pub fn new(u: f64, n: usize, derivative_scale: f64) -> Tap {
+        let (i, t) = locate(u, n);
+        let w = weights(t);
+        let dw = derivative_weights(t);
+        Tap {
+            index: [0, 1, 2, 3].map(|q| mirror(i - 1 + q as i64, n)),
+            w: w.map(|x| x as f32),
+            dw: dw.map(|x| (x * derivative_scale) as f32),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weights_partition_unity_and_derivatives_sum_to_zero() {
+        for k in 0..=10 {
+            let t = k as f64 / 10.0;
+            let w = weights(t);
+            let d = derivative_weights(t);
+            assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-15);
+            assert!(d.iter().sum::<f64>().abs() < 1e-15);
+            // Finite differences of the weights agree with the derivative weights.
+            let h = 1e-6;
+            let (wp, wm) = (weights(t + h), weights(t - h));
+            for q in 0..4 {
+                assert!(((wp[q] - wm[q]) / (2.0 * h) - d[q]).abs() < 1e-8);
+            }
+        }
+        assert_eq!(weights(0.0), [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0, 0.0]);
+    }
+
+    #[test]
+    fn mirror_folds_both_ends() {
+        let folded: Vec<usize> = (-5..=9).map(|j| mirror(j, 4)).collect();
+        assert_eq!(folded, vec![1, 2, 3, 2, 1, 0, 1, 2, 3, 2, 1, 0, 1, 2, 3]);
+        assert_eq!(mirror(-1, 2), 1);
+        assert_eq!(mirror(3, 2), 1);
+        assert_eq!(mirror(-7, 1), 0);
+    }
+
+    #[test]
+    fn locate_clamps_to_the_line() {
+        assert_eq!(locate(-3.0, 10), (0, 0.0));
+        assert_eq!(locate(9.0, 10), (8, 1.0));
+        assert_eq!(locate(42.0, 10), (8, 1.0));
+        assert_eq!(locate(4.25, 10), (4, 0.25));
+        assert_eq!(locate(0.7, 1), (0, 0.0));
+        assert!(locate(f64::NAN, 10).1.is_nan());
+    }
+}
