@@ -22,13 +22,13 @@ struct Scratch {
 }
 
 /// Filters `m` lines of `w` lanes each (lane fastest) along the line index, in place.
+/// The lines must already carry the gain (`GAIN` × samples).
 fn filter_lanes(buf: &mut [f64], acc: &mut Vec<f64>, m: usize, w: usize) {
     // A one-sample line is a constant: its coefficient is the sample.
     if m < 2 {
         return;
     }
     let z = POLE;
-    buf.iter_mut().for_each(|v| *v *= GAIN);
     // Causal initial value c⁺[0] = Σ_{k=0}^{2m−3} z^k s̃[k] / (1 − z^{2m−2}) with s̃ the
     // mirrored line: s[0] + Σ_{k=1}^{m−2} (z^k + z^{2m−2−k}) s[k] + z^{m−1} s[m−1].
     let z_last = z.powi(m as i32 - 1);
@@ -82,9 +82,13 @@ fn filter_lanes(buf: &mut [f64], acc: &mut Vec<f64>, m: usize, w: usize) {
 fn filter_rows(rows: &mut [&mut [f32]], scratch: &mut Scratch) {
     let m = rows.len();
     let w = rows.first().map_or(0, |r| r.len());
+    // A one-row group is a constant along the line: nothing to do (and no gain).
+    if m < 2 {
+        return;
+    }
     scratch.lines.clear();
     for row in rows.iter() {
-        scratch.lines.extend(row.iter().map(|&v| v as f64));
+        scratch.lines.extend(row.iter().map(|&v| GAIN * v as f64));
     }
     filter_lanes(&mut scratch.lines, &mut scratch.acc, m, w);
     for (row, src) in rows.iter_mut().zip(scratch.lines.chunks_exact(w)) {
@@ -92,14 +96,23 @@ fn filter_rows(rows: &mut [&mut [f32]], scratch: &mut Scratch) {
     }
 }
 
-/// Filters along one row (one lane, m = row length).
-fn filter_row(row: &mut [f32], scratch: &mut Scratch) {
+/// Filters along x every row of one z-slab (ny rows of nx): transposed into scratch so
+/// the rows become lanes and the recursion runs vectorised over y.
+fn filter_slab_along_x(slab: &mut [f32], nx: usize, scratch: &mut Scratch) {
+    let ny = slab.len() / nx;
     scratch.lines.clear();
-    scratch.lines.extend(row.iter().map(|&v| v as f64));
-    filter_lanes(&mut scratch.lines, &mut scratch.acc, row.len(), 1);
-    row.iter_mut()
-        .zip(&scratch.lines)
-        .for_each(|(d, s)| *d = *s as f32);
+    scratch.lines.resize(nx * ny, 0.0);
+    for (j, row) in slab.chunks_exact(nx).enumerate() {
+        for (i, v) in row.iter().enumerate() {
+            scratch.lines[i * ny + j] = GAIN * *v as f64;
+        }
+    }
+    filter_lanes(&mut scratch.lines, &mut scratch.acc, nx, ny);
+    for (j, row) in slab.chunks_exact_mut(nx).enumerate() {
+        for (i, v) in row.iter_mut().enumerate() {
+            *v = scratch.lines[i * ny + j] as f32;
+        }
+    }
 }
 
 /// Turns samples (x fastest, dims all ≥ 1, len = nx·ny·nz) into interpolating cubic
@@ -107,8 +120,8 @@ fn filter_row(row: &mut [f32], scratch: &mut Scratch) {
 pub fn prefilter(data: &mut [f32], dims: [usize; 3]) {
     let [nx, ny, _] = dims;
     if nx > 1 {
-        data.par_chunks_mut(nx)
-            .for_each_init(Scratch::default, |s, row| filter_row(row, s));
+        data.par_chunks_mut(nx * ny)
+            .for_each_init(Scratch::default, |s, slab| filter_slab_along_x(slab, nx, s));
     }
     if ny > 1 {
         // One z-slab holds ny rows: filter along them, vectorised over x.
