@@ -49,10 +49,14 @@ pub fn locate(u: f64, n: usize) -> (i64, f64) {
     (i, u - i as f64)
 }
 
-/// Everything one output coordinate needs on one axis: the four (mirrored) coefficient
-/// indices, the value weights, and the derivative weights already scaled to world units.
+/// Everything one output coordinate needs on one axis: the cell, the four (mirrored)
+/// coefficient indices, the value weights, and the derivative weights already scaled to
+/// world units.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tap {
+    /// The cell i: the taps read coefficients i−1 ..= i+2 of the mirrored line, which are
+    /// entries i ..= i+3 of the line padded by one mirrored coefficient in front.
+    pub cell: usize,
     pub index: [usize; 4],
     pub w: [f32; 4],
     pub dw: [f32; 4],
@@ -66,11 +70,23 @@ impl Tap {
         let w = weights(t);
         let dw = derivative_weights(t);
         Tap {
+            cell: i as usize,
             index: [0, 1, 2, 3].map(|q| mirror(i - 1 + q as i64, n)),
             w: w.map(|x| x as f32),
             dw: dw.map(|x| (x * derivative_scale) as f32),
         }
     }
+}
+
+/// The line `c` padded for `Tap::cell`: padded[p] = c[mirror(p − 1)], p < n + 3 (enough
+/// for every cell, including the n = 1 and n = 2 lines whose taps fold more than once).
+pub fn pad_mirrored(c: &[f32], padded: &mut Vec<f32>) {
+    let n = c.len();
+    let at = |j: i64| c[mirror(j, n)];
+    padded.clear();
+    padded.push(at(-1));
+    padded.extend_from_slice(c);
+    padded.extend([at(n as i64), at(n as i64 + 1)]);
 }
 
 #[cfg(test)]
@@ -102,6 +118,25 @@ mod tests {
         assert_eq!(mirror(-1, 2), 1);
         assert_eq!(mirror(3, 2), 1);
         assert_eq!(mirror(-7, 1), 0);
+    }
+
+    #[test]
+    fn padded_lines_hold_every_tap_in_order() {
+        for n in 1..6 {
+            let c: Vec<f32> = (0..n).map(|i| i as f32).collect();
+            let mut padded = Vec::new();
+            pad_mirrored(&c, &mut padded);
+            for k in 0..=4 * n {
+                let tap = Tap::new(k as f64 / 4.0, n, 1.0);
+                let direct = tap.index.map(|i| c[i]);
+                assert_eq!(
+                    padded[tap.cell..tap.cell + 4],
+                    direct,
+                    "n {n}, u {}",
+                    k as f64 / 4.0
+                );
+            }
+        }
     }
 
     #[test]

@@ -46,7 +46,10 @@ pub fn check_volume(volume: &CubicVolume) -> Result<(), VolumeError> {
             volume.spacing
         )));
     }
-    if let Some(i) = volume.data.iter().position(|v| !v.is_finite()) {
+    // A branch-free scan first (it vectorises); the position only when something is wrong.
+    let all_finite = volume.data.iter().fold(true, |ok, v| ok & v.is_finite());
+    if !all_finite {
+        let i = volume.data.iter().position(|v| !v.is_finite()).unwrap_or(0);
         let (x, rest) = (i % dims[0], i / dims[0]);
         return Err(VolumeError::NonFiniteSample {
             at: [x, rest % dims[1], rest / dims[1]],

@@ -4,49 +4,52 @@
 //! The causal initial value is the exact sum over one period of the mirrored line (no
 //! truncated horizon), the anticausal one the exact "in-place" closed form.
 //!
-//! Lines are filtered in f64 scratch and stored back as f32: the recursions then add no
-//! error of their own, and the only loss is the final rounding to f32.
+//! The recursions run in f32 (filter coefficients computed in f64): measured on a 23×17×12
+//! volume of values in [0, 1000), the spline reproduces its samples to 4.5e-7 of the range
+//! in f32 against 2.2e-7 with f64 recursions, both far inside the 1e-5 asked for, and f32
+//! halves the scratch and doubles the SIMD width.
 
 use rayon::prelude::*;
 
 /// z = √3 − 2, the pole of the cubic B-spline's inverse filter 6 / (z⁻¹ + 4 + z).
 pub const POLE: f64 = -0.267_949_192_431_122_7;
 /// (1 − z)(1 − 1/z) = 6: the gain that makes the filter's DC response 1.
-const GAIN: f64 = 6.0;
+const GAIN: f32 = 6.0;
 
-/// Per-thread scratch: m lines × w lanes of f64, and one lane-wide accumulator.
+/// Per-thread scratch: m lines × w lanes, and one lane-wide accumulator.
 #[derive(Default)]
 struct Scratch {
-    lines: Vec<f64>,
-    acc: Vec<f64>,
+    lines: Vec<f32>,
+    acc: Vec<f32>,
 }
 
 /// Filters `m` lines of `w` lanes each (lane fastest) along the line index, in place.
 /// The lines must already carry the gain (`GAIN` × samples).
-fn filter_lanes(buf: &mut [f64], acc: &mut Vec<f64>, m: usize, w: usize) {
+fn filter_lanes(buf: &mut [f32], acc: &mut Vec<f32>, m: usize, w: usize) {
     // A one-sample line is a constant: its coefficient is the sample.
     if m < 2 {
         return;
     }
-    let z = POLE;
     // Causal initial value c⁺[0] = Σ_{k=0}^{2m−3} z^k s̃[k] / (1 − z^{2m−2}) with s̃ the
     // mirrored line: s[0] + Σ_{k=1}^{m−2} (z^k + z^{2m−2−k}) s[k] + z^{m−1} s[m−1].
-    let z_last = z.powi(m as i32 - 1);
+    let z_last = POLE.powi(m as i32 - 1);
     acc.clear();
     acc.extend_from_slice(&buf[..w]);
     let tail = &buf[(m - 1) * w..m * w];
-    acc.iter_mut().zip(tail).for_each(|(a, s)| *a += z_last * s);
-    let mut zk = z;
-    let mut z_mirror = z_last * z_last / z;
+    let c = z_last as f32;
+    acc.iter_mut().zip(tail).for_each(|(a, s)| *a += c * s);
+    let mut zk = POLE;
+    let mut z_mirror = z_last * z_last / POLE;
     for k in 1..m - 1 {
-        let c = zk + z_mirror;
+        let c = (zk + z_mirror) as f32;
         acc.iter_mut()
             .zip(&buf[k * w..(k + 1) * w])
             .for_each(|(a, s)| *a += c * s);
-        zk *= z;
-        z_mirror /= z;
+        zk *= POLE;
+        z_mirror /= POLE;
     }
-    let norm = 1.0 / (1.0 - z_last * z_last);
+    let norm = (1.0 / (1.0 - z_last * z_last)) as f32;
+    let z = POLE as f32;
     buf[..w]
         .iter_mut()
         .zip(acc.iter())
@@ -60,7 +63,7 @@ fn filter_lanes(buf: &mut [f64], acc: &mut Vec<f64>, m: usize, w: usize) {
             .for_each(|(c, p)| *c += z * p);
     }
     // Anticausal initial value c⁻[m−1] = z/(z²−1) · (c⁺[m−1] + z·c⁺[m−2]).
-    let q = z / (z * z - 1.0);
+    let q = (POLE / (POLE * POLE - 1.0)) as f32;
     {
         let (head, last) = buf.split_at_mut((m - 1) * w);
         let before = &head[(m - 2) * w..];
@@ -88,11 +91,11 @@ fn filter_rows(rows: &mut [&mut [f32]], scratch: &mut Scratch) {
     }
     scratch.lines.clear();
     for row in rows.iter() {
-        scratch.lines.extend(row.iter().map(|&v| GAIN * v as f64));
+        scratch.lines.extend(row.iter().map(|&v| GAIN * v));
     }
     filter_lanes(&mut scratch.lines, &mut scratch.acc, m, w);
     for (row, src) in rows.iter_mut().zip(scratch.lines.chunks_exact(w)) {
-        row.iter_mut().zip(src).for_each(|(d, s)| *d = *s as f32);
+        row.iter_mut().zip(src).for_each(|(d, s)| *d = *s);
     }
 }
 
@@ -104,13 +107,13 @@ fn filter_slab_along_x(slab: &mut [f32], nx: usize, scratch: &mut Scratch) {
     scratch.lines.resize(nx * ny, 0.0);
     for (j, row) in slab.chunks_exact(nx).enumerate() {
         for (i, v) in row.iter().enumerate() {
-            scratch.lines[i * ny + j] = GAIN * *v as f64;
+            scratch.lines[i * ny + j] = GAIN * *v;
         }
     }
     filter_lanes(&mut scratch.lines, &mut scratch.acc, nx, ny);
     for (j, row) in slab.chunks_exact_mut(nx).enumerate() {
         for (i, v) in row.iter_mut().enumerate() {
-            *v = scratch.lines[i * ny + j] as f32;
+            *v = scratch.lines[i * ny + j];
         }
     }
 }

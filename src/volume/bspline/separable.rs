@@ -9,6 +9,7 @@
 
 use rayon::prelude::*;
 
+use super::kernel::pad_mirrored;
 use super::{BSpline, Tap};
 use crate::volume::VolumeError;
 
@@ -92,17 +93,22 @@ fn xy_pass(
     let with_gradient = g.is_some();
     s.a.resize(ny * mx, 0.0);
     s.b.resize(if with_gradient { ny * mx } else { 0 }, 0.0);
+    // Each row is mirror-padded once so every tap reads four consecutive entries.
     for (j, row) in slice.chunks_exact(nx).enumerate() {
+        pad_mirrored(row, &mut s.c);
+        let padded = s.c.as_slice();
         let xv = &mut s.a[j * mx..(j + 1) * mx];
-        for (o, t) in xv.iter_mut().zip(&grid.taps[0]) {
-            let c = t.index.map(|i| row[i]);
-            *o = t.w[0] * c[0] + t.w[1] * c[1] + t.w[2] * c[2] + t.w[3] * c[3];
-        }
         if with_gradient {
             let xd = &mut s.b[j * mx..(j + 1) * mx];
-            for (o, t) in xd.iter_mut().zip(&grid.taps[0]) {
-                let c = t.index.map(|i| row[i]);
-                *o = t.dw[0] * c[0] + t.dw[1] * c[1] + t.dw[2] * c[2] + t.dw[3] * c[3];
+            for ((v, d), t) in xv.iter_mut().zip(xd.iter_mut()).zip(&grid.taps[0]) {
+                let c = &padded[t.cell..t.cell + 4];
+                *v = t.w[0] * c[0] + t.w[1] * c[1] + t.w[2] * c[2] + t.w[3] * c[3];
+                *d = t.dw[0] * c[0] + t.dw[1] * c[1] + t.dw[2] * c[2] + t.dw[3] * c[3];
+            }
+        } else {
+            for (v, t) in xv.iter_mut().zip(&grid.taps[0]) {
+                let c = &padded[t.cell..t.cell + 4];
+                *v = t.w[0] * c[0] + t.w[1] * c[1] + t.w[2] * c[2] + t.w[3] * c[3];
             }
         }
     }
