@@ -40,14 +40,18 @@ pub fn estimate(field: &dyn ScalarField, x: [f64; 3], iso: f64, reach: f64) -> O
     }
     // Bracket the root: f(0) = f0, and the far end of the reach on f0's side.
     let far = reach.copysign(f0);
-    let (f_far, _) = value_at(field, x, n, far, iso);
+    let (f_far, _, _) = value_at(field, x, n, far, iso);
     if f_far.signum() == f0.signum() {
         return None;
     }
     let (mut lo, mut f_lo, mut hi): (f64, f64, f64) = (0.0, f0, far);
     let mut s = (f0 / m0).clamp(lo.min(hi), lo.max(hi));
+    // The coefficient resolves a/127; a thousandth of the reach is far below that.
+    let tolerance = 1e-4 * reach;
+    let mut g = g0;
     for _ in 0..MAX_ITER {
-        let (f, d) = value_at(field, x, n, s, iso);
+        let (f, d, gs) = value_at(field, x, n, s, iso);
+        g = gs;
         if f == 0.0 {
             break;
         }
@@ -60,13 +64,13 @@ pub fn estimate(field: &dyn ScalarField, x: [f64; 3], iso: f64, reach: f64) -> O
         let newton = s - f / d;
         let inside = d < 0.0 && (newton - lo) * (newton - hi) < 0.0;
         let next = if inside { newton } else { 0.5 * (lo + hi) };
-        if (next - s).abs() < 1e-9 * reach {
-            s = next;
+        let step = next - s;
+        s = next;
+        if step.abs() < tolerance {
             break;
         }
-        s = next;
     }
-    let g = field.value_gradient(along(x, n, s)).1;
+    // The gradient of the last evaluation, within the tolerance of the root.
     let m = norm(g);
     let normal = if m > FLAT {
         g.map(|c| -c / m)
@@ -79,8 +83,14 @@ pub fn estimate(field: &dyn ScalarField, x: [f64; 3], iso: f64, reach: f64) -> O
     })
 }
 
-/// f(s) and f'(s) = −∇v·n at x − s·n.
-fn value_at(field: &dyn ScalarField, x: [f64; 3], n: [f64; 3], s: f64, iso: f64) -> (f64, f64) {
+/// f(s), f'(s) = −∇v·n and ∇v at x − s·n.
+fn value_at(
+    field: &dyn ScalarField,
+    x: [f64; 3],
+    n: [f64; 3],
+    s: f64,
+    iso: f64,
+) -> (f64, f64, [f64; 3]) {
     let (v, g) = field.value_gradient(along(x, n, s));
-    (v - iso, -(g[0] * n[0] + g[1] * n[1] + g[2] * n[2]))
+    (v - iso, -(g[0] * n[0] + g[1] * n[1] + g[2] * n[2]), g)
 }

@@ -21,3 +21,13 @@ impl ScalarField for AnalyticScalarField<'_> {
         self.0.value(x)
     }
 }
+
+impl ScalarField for super::bspline::BSpline {
+    fn value_gradient(&self, x: [f64; 3]) -> (f64, [f64; 3]) {
+        self.value_and_gradient(x)
+    }
+
+    fn value(&self, x: [f64; 3]) -> f64 {
+        super::bspline::BSpline::value(self, x)
+    }
+}
