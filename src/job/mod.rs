@@ -1,0 +1,3 @@
+//! Render jobs: the scene a job renders.
+
+pub mod scene;

@@ -1,0 +1,357 @@
+//! The scene JSON of CONTRACT.md ("Scene"): one render job, as given to `latticeray
+//! render` and `POST /v1/jobs`. Every object rejects unknown fields, naming them;
+//! `Scene::from_json` reports the path of the offending field (e.g. `camera.fovv`).
+//!
+//! Defaults beyond the contract's: lattice `{"kind": "bcc", "density": 1}` (the lattice
+//! this crate is about); iso 0.5; surface estimator `gradient` (needs no fitting, so it is
+//! the cheap choice; `moments` is opt-in) with offset 0; tracer `line` (the paper's);
+//! antialias 1; no lights (a headlight); outputs `["color"]`; the default `Material`;
+//! background black; no shadows.
+
+use std::collections::HashSet;
+use std::fmt;
+use std::path::PathBuf;
+
+use serde::de::{self, MapAccess, Visitor};
+use serde::ser::SerializeMap;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use thiserror::Error;
+
+use crate::lattice::{LatticeKind, Tracer};
+use crate::render::antialias::Antialias;
+use crate::render::camera::{Camera, CameraSpec};
+use crate::render::shading::{Background, LightSpec, Lights, Material};
+
+/// Largest image side, in pixels.
+pub const MAX_IMAGE_SIDE: u32 = 8192;
+/// Prefix of volume ids handed out by `POST /v1/volumes`.
+pub const VOLUME_ID_PREFIX: &str = "vol_";
+
+#[derive(Debug, Error)]
+pub enum SceneError {
+    /// Not JSON, or a field unknown, missing or of the wrong type. `path` is where in the
+    /// scene (e.g. `camera.fov_deg`; `.` for the top level).
+    #[error("invalid scene at {}: {message}", describe_path(path))]
+    Parse { path: String, message: String },
+    /// Well-formed but a value out of range.
+    #[error("scene field `{field}`: {problem}")]
+    Invalid { field: String, problem: String },
+}
+
+fn describe_path(path: &str) -> String {
+    if path == "." {
+        "the top level".to_string()
+    } else {
+        format!("`{path}`")
+    }
+}
+
+fn invalid(field: impl Into<String>, problem: impl fmt::Display) -> SceneError {
+    SceneError::Invalid {
+        field: field.into(),
+        problem: problem.to_string(),
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub volume: VolumeSpec,
+    #[serde(default)]
+    pub lattice: LatticeSpec,
+    #[serde(default = "default_iso")]
+    pub iso: f64,
+    #[serde(default)]
+    pub surface: SurfaceSpec,
+    #[serde(default)]
+    pub tracer: Tracer,
+    pub camera: CameraSpec,
+    pub image: ImageSpec,
+    #[serde(default)]
+    pub lights: Vec<LightSpec>,
+    #[serde(default = "default_outputs")]
+    pub outputs: Vec<OutputKind>,
+    #[serde(default)]
+    pub material: Material,
+    #[serde(default)]
+    pub background: Background,
+    /// Trace shadow rays towards each light.
+    #[serde(default)]
+    pub shadows: bool,
+}
+
+fn default_iso() -> f64 {
+    0.5
+}
+
+fn default_outputs() -> Vec<OutputKind> {
+    vec![OutputKind::Color]
+}
+
+/// Where the volume comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum VolumeSpec {
+    /// `"vol_…"`: a volume stored by `POST /v1/volumes`.
+    Id(String),
+    /// `{"synthetic": {…}}`: checked by the volume module (kept as JSON here).
+    Synthetic(serde_json::Value),
+    /// `{"file": {…}}`: a file on the local machine (command line only).
+    File(FileVolume),
+}
+
+/// `{"file": …}`: raw files need `dims` and `dtype` (and take `endian`, `spacing`);
+/// NIfTI and NRRD files carry their own header and need only `path`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FileVolume {
+    pub path: PathBuf,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dims: Option<[usize; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dtype: Option<SampleType>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub endian: Option<Endian>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spacing: Option<[f64; 3]>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SampleType {
+    U8,
+    U16,
+    I16,
+    F32,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Endian {
+    Little,
+    Big,
+}
+
+/// The one-key object forms of `VolumeSpec`.
+#[derive(Deserialize)]
+#[serde(rename_all = "lowercase", deny_unknown_fields)]
+enum VolumeObject {
+    Synthetic(serde_json::Value),
+    File(FileVolume),
+}
+
+impl<'de> Deserialize<'de> for VolumeSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(VolumeVisitor)
+    }
+}
+
+struct VolumeVisitor;
+
+impl<'de> Visitor<'de> for VolumeVisitor {
+    type Value = VolumeSpec;
+
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("a volume id \"vol_…\", {\"synthetic\": {…}} or {\"file\": {\"path\": …}}")
+    }
+
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<VolumeSpec, E> {
+        Ok(VolumeSpec::Id(v.to_string()))
+    }
+
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<VolumeSpec, A::Error> {
+        let object = VolumeObject::deserialize(de::value::MapAccessDeserializer::new(map))?;
+        Ok(match object {
+            VolumeObject::Synthetic(v) => VolumeSpec::Synthetic(v),
+            VolumeObject::File(f) => VolumeSpec::File(f),
+        })
+    }
+}
+
+impl Serialize for VolumeSpec {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            VolumeSpec::Id(id) => s.serialize_str(id),
+            VolumeSpec::Synthetic(v) => {
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry("synthetic", v)?;
+                m.end()
+            }
+            VolumeSpec::File(f) => {
+                let mut m = s.serialize_map(Some(1))?;
+                m.serialize_entry("file", f)?;
+                m.end()
+            }
+        }
+    }
+}
+
+/// `{"kind": "cc" | "bcc" | "fcc", "density": ρ}` (ρ × input sample count samples).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LatticeSpec {
+    pub kind: LatticeKind,
+    #[serde(default = "default_density")]
+    pub density: f64,
+}
+
+fn default_density() -> f64 {
+    1.0
+}
+
+impl Default for LatticeSpec {
+    fn default() -> Self {
+        LatticeSpec {
+            kind: LatticeKind::Bcc,
+            density: default_density(),
+        }
+    }
+}
+
+/// How the surface inside a lattice cell is estimated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Estimator {
+    Moments,
+    #[default]
+    Gradient,
+}
+
+/// `{"estimator": …, "offset": d}`: `offset` shifts the surface along its normal (world
+/// units).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceSpec {
+    #[serde(default)]
+    pub estimator: Estimator,
+    #[serde(default)]
+    pub offset: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImageSpec {
+    pub width: u32,
+    pub height: u32,
+    #[serde(default)]
+    pub antialias: Antialias,
+}
+
+/// One of the scene's `"outputs"` (the files `depth.npy`, `normal.npy`; `color` is
+/// `image.png`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OutputKind {
+    Color,
+    Depth,
+    Normal,
+}
+
+impl Scene {
+    /// Parse and validate a scene.
+    pub fn from_json(text: &str) -> Result<Scene, SceneError> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            SceneError::Parse {
+                path,
+                message: e.into_inner().to_string(),
+            }
+        })?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Check every value's range (`from_json` does this; call it for scenes built in code).
+    pub fn validate(&self) -> Result<(), SceneError> {
+        self.validate_volume()?;
+        let ImageSpec { width, height, .. } = self.image;
+        for (field, side) in [("image.width", width), ("image.height", height)] {
+            if !(1..=MAX_IMAGE_SIDE).contains(&side) {
+                return Err(invalid(
+                    field,
+                    format!("must be from 1 to {MAX_IMAGE_SIDE} pixels, got {side}"),
+                ));
+            }
+        }
+        if !self.iso.is_finite() {
+            return Err(invalid("iso", format!("must be finite, got {}", self.iso)));
+        }
+        let density = self.lattice.density;
+        if !(density.is_finite() && density > 0.0) {
+            return Err(invalid(
+                "lattice.density",
+                format!("must be finite and > 0, got {density}"),
+            ));
+        }
+        if !self.surface.offset.is_finite() {
+            return Err(invalid(
+                "surface.offset",
+                format!("must be finite, got {}", self.surface.offset),
+            ));
+        }
+        Camera::new(&self.camera, width, height).map_err(|e| invalid("camera", e))?;
+        Lights::new(&self.lights).map_err(|e| invalid("lights", e))?;
+        self.material
+            .validate()
+            .map_err(|e| invalid("material", e))?;
+        self.background
+            .validate()
+            .map_err(|e| invalid("background", e))?;
+        let mut seen = HashSet::new();
+        for kind in &self.outputs {
+            if !seen.insert(kind) {
+                return Err(invalid(
+                    "outputs",
+                    format!(
+                        "{} is listed twice: expected each of color, depth, normal at most once",
+                        serde_json::to_string(kind).unwrap_or_default()
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_volume(&self) -> Result<(), SceneError> {
+        match &self.volume {
+            VolumeSpec::Id(id) => {
+                if id.len() <= VOLUME_ID_PREFIX.len() || !id.starts_with(VOLUME_ID_PREFIX) {
+                    return Err(invalid(
+                        "volume",
+                        format!("expected a volume id \"{VOLUME_ID_PREFIX}…\", got \"{id}\""),
+                    ));
+                }
+            }
+            VolumeSpec::Synthetic(v) => {
+                if !v.is_object() {
+                    return Err(invalid(
+                        "volume.synthetic",
+                        format!("expected an object {{\"kind\": …, \"size\": […]}}, got {v}"),
+                    ));
+                }
+            }
+            VolumeSpec::File(f) => {
+                if f.path.as_os_str().is_empty() {
+                    return Err(invalid("volume.file.path", "must not be empty"));
+                }
+                if let Some(dims) = f.dims {
+                    if dims.contains(&0) {
+                        return Err(invalid(
+                            "volume.file.dims",
+                            format!("must all be ≥ 1, got {dims:?}"),
+                        ));
+                    }
+                }
+                if let Some(s) = f.spacing {
+                    if !s.iter().all(|c| c.is_finite() && *c > 0.0) {
+                        return Err(invalid(
+                            "volume.file.spacing",
+                            format!("must all be finite and > 0, got {s:?}"),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,20 @@
+//! Rendering foundations that do not depend on the surface: the camera, shading,
+//! antialiasing sample patterns and edge detection, and the output files.
+
+pub mod antialias;
+mod atomic;
+pub mod camera;
+mod error;
+mod npy;
+pub mod outputs;
+pub mod shading;
+pub mod vec3;
+
+pub use antialias::{Antialias, CentreSample, EdgeThresholds};
+pub use atomic::write_atomic;
+pub use camera::{Camera, CameraSpec, Projection, Ray};
+pub use error::RenderError;
+pub use outputs::Frame;
+pub use shading::{
+    shade, shade_shadowed, Background, DirectionalLight, LightSpec, Lights, Material,
+};
