@@ -131,13 +131,7 @@ pub enum Endian {
     Big,
 }
 
-/// The one-key object forms of `VolumeSpec`.
-#[derive(Deserialize)]
-#[serde(rename_all = "lowercase", deny_unknown_fields)]
-enum VolumeObject {
-    Synthetic(serde_json::Value),
-    File(FileVolume),
-}
+const VOLUME_KEYS: &[&str] = &["synthetic", "file"];
 
 impl<'de> Deserialize<'de> for VolumeSpec {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
@@ -158,12 +152,24 @@ impl<'de> Visitor<'de> for VolumeVisitor {
         Ok(VolumeSpec::Id(v.to_string()))
     }
 
-    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<VolumeSpec, A::Error> {
-        let object = VolumeObject::deserialize(de::value::MapAccessDeserializer::new(map))?;
-        Ok(match object {
-            VolumeObject::Synthetic(v) => VolumeSpec::Synthetic(v),
-            VolumeObject::File(f) => VolumeSpec::File(f),
-        })
+    /// Exactly one key, `synthetic` or `file`.
+    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<VolumeSpec, A::Error> {
+        let Some(key) = map.next_key::<String>()? else {
+            return Err(de::Error::custom(
+                "expected {\"synthetic\": {…}} or {\"file\": {…}}, got an empty object",
+            ));
+        };
+        let spec = match key.as_str() {
+            "synthetic" => VolumeSpec::Synthetic(map.next_value()?),
+            "file" => VolumeSpec::File(map.next_value()?),
+            other => return Err(de::Error::unknown_field(other, VOLUME_KEYS)),
+        };
+        if let Some(extra) = map.next_key::<String>()? {
+            return Err(de::Error::custom(format!(
+                "expected a single key, `synthetic` or `file`; got `{key}` and also `{extra}`"
+            )));
+        }
+        Ok(spec)
     }
 }
 
@@ -249,6 +255,14 @@ pub enum OutputKind {
 impl Scene {
     /// Parse and validate a scene.
     pub fn from_json(text: &str) -> Result<Scene, SceneError> {
+        // serde would also read a struct from a positional array; a scene is an object.
+        if !text.trim_start().starts_with('{') {
+            return Err(SceneError::Parse {
+                path: ".".to_string(),
+                message: "expected a JSON object {\"volume\": …, \"camera\": …, \"image\": …}"
+                    .to_string(),
+            });
+        }
         let de = &mut serde_json::Deserializer::from_str(text);
         let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
             let path = e.path().to_string();
