@@ -65,6 +65,6 @@ pub enum RenderError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("cannot encode {path} as PNG: {message}")]
-    Png { path: PathBuf, message: String },
+    #[error("cannot encode the frame as PNG: {0}")]
+    Png(String),
 }

@@ -105,16 +105,13 @@ impl Frame {
     }
 
     /// The PNG (RGB8) bytes of the colour buffer.
-    pub fn png_bytes(&self, path_for_errors: &Path) -> Result<Vec<u8>, RenderError> {
+    pub fn png_bytes(&self) -> Result<Vec<u8>, RenderError> {
         self.check()?;
         let flat: Vec<u8> = self.color.iter().flatten().copied().collect();
         let mut out = Vec::new();
         PngEncoder::new(&mut out)
             .write_image(&flat, self.width, self.height, ExtendedColorType::Rgb8)
-            .map_err(|e| RenderError::Png {
-                path: path_for_errors.to_path_buf(),
-                message: e.to_string(),
-            })?;
+            .map_err(|e| RenderError::Png(e.to_string()))?;
         Ok(out)
     }
 
@@ -141,7 +138,7 @@ impl Frame {
         self.check()?;
         let mut written = Vec::new();
         let png_path = dir.join(IMAGE_FILE);
-        write_atomic(&png_path, &self.png_bytes(&png_path)?)?;
+        write_atomic(&png_path, &self.png_bytes()?)?;
         written.push(png_path);
         for (name, bytes) in [
             (DEPTH_FILE, self.depth_npy()?),
