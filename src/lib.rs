@@ -5,6 +5,6 @@
 
 pub mod job;
 pub mod lattice;
-pub mod surface;
 pub mod render;
+pub mod surface;
 pub mod volume;

@@ -39,7 +39,8 @@ fn errors(
     let (mut dist, mut normal) = (Vec::new(), Vec::new());
     for p in surface.band().points() {
         let x = surface.lattice().point_to_world(p);
-        if (0..3).any(|i| x[i] < 2.0 * a || x[i] > world_max[i] - 2.0 * a) {
+        // Away from the box border, whose faces also bound the coefficients there.
+        if (0..3).any(|i| x[i] < 4.0 * a || x[i] > world_max[i] - 4.0 * a) {
             continue;
         }
         let (d, n) = truth(x);
@@ -189,14 +190,12 @@ fn planes_at_many_offsets_and_orientations() {
         let g = plane_errors(kind, false);
         let m = plane_errors(kind, true);
         println!("planes {kind}: gradient {g:?}\nplanes {kind}: moments {m:?}");
-        // Measured (worst p95 over the planes): gradient 0.0039 cube sides (the int8 step)
-        // and ≤ 0.18°; moments CC 0.134 / 0.85°, BCC 0.019 / 2.5°, FCC 0.017 / 3.5°. The
-        // moment normals tilt because the band cells around a cell are not symmetric about
-        // the normal and the operator's residual bias is not linear in the distance.
+        // Measured (worst p95 over the planes): gradient 0.0038 cube sides (the int8 step)
+        // and ≤ 0.17°; moments CC 0.133 / 0.79°, BCC 0.019 / 0.22°, FCC 0.017 / 0.11°.
         let (md, mn) = match kind {
             LatticeKind::Cc => (0.15, 1.0),
-            LatticeKind::Bcc => (0.025, 3.0),
-            LatticeKind::Fcc => (0.025, 4.0),
+            LatticeKind::Bcc => (0.025, 0.4),
+            LatticeKind::Fcc => (0.025, 0.3),
         };
         assert!(
             g.dist_p95 <= 0.0045 && g.normal_p95 <= 0.25,
@@ -241,15 +240,15 @@ fn torus_accuracy() {
             );
             let e = errors(&s, truth, spec.world_max());
             println!("torus R=18 r=8, 64³, {kind} ρ=1, moments={moments}: {e:?}");
-            // Measured p95: gradient 0.0037 cube sides, 0.95° (CC), 1.01° (BCC), 1.26° (FCC);
-            // moments 0.12 / 1.6° (CC), 0.090 / 1.2° (BCC), 0.094 / 1.6° (FCC). The tube's
-            // radius is only 6.3 cube sides on BCC: the plane fit of the normals sees its
-            // curvature.
+            // Measured p95: gradient 0.0037 cube sides, 0.69° (CC), 0.28° (BCC), 0.46° (FCC);
+            // moments 0.12 / 1.5° (CC), 0.090 / 0.76° (BCC), 0.094 / 1.3° (FCC). The tube's
+            // radius is only 6.3 cube sides on BCC.
             let (d, n) = match (moments, kind) {
-                (false, LatticeKind::Fcc) => (0.0045, 1.4),
-                (false, _) => (0.0045, 1.1),
+                (false, LatticeKind::Bcc) => (0.0045, 0.4),
+                (false, _) => (0.0045, 0.8),
                 (true, LatticeKind::Cc) => (0.14, 1.8),
-                (true, _) => (0.11, 1.8),
+                (true, LatticeKind::Bcc) => (0.11, 1.0),
+                (true, LatticeKind::Fcc) => (0.11, 1.5),
             };
             assert!(
                 e.dist_p95 <= d && e.normal_p95 <= n,

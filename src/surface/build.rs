@@ -13,8 +13,9 @@ use super::band::{pack, packable, unpack, BandKey, SurfaceBand};
 use super::classify::Classification;
 use super::coefficient::quantize;
 use super::estimator::{Estimate, EstimatorSource};
-use super::normals::NormalFit;
+use super::model::{LocalModel, ModelFit};
 use super::{gradient, SurfaceError};
+use std::sync::OnceLock;
 
 /// What the surface is of: the iso value, a displacement of the surface along its normal
 /// (world units, positive grows the object) and the world box [0, world_max] outside which
@@ -32,7 +33,9 @@ pub struct Surface {
     lattice: Lattice,
     classification: Classification,
     band: SurfaceBand,
-    normal_fit: NormalFit,
+    model_fit: ModelFit,
+    /// Each band cell's local model, fitted the first time a ray or a normal needs it.
+    models: Vec<OnceLock<Option<LocalModel>>>,
     /// Band cells whose estimator gave no answer (flat field, no edge in the window): they
     /// carry a coefficient of ±half a cube side by their class.
     pub fallback_cells: usize,
@@ -113,11 +116,13 @@ impl Surface {
                 (k, quantize(d / a))
             })
             .collect();
+        let band = SurfaceBand::new(cells);
         Surface {
             lattice,
             classification,
-            band: SurfaceBand::new(cells),
-            normal_fit: NormalFit::new(&lattice),
+            models: (0..band.len()).map(|_| OnceLock::new()).collect(),
+            band,
+            model_fit: ModelFit::new(&lattice),
             fallback_cells: distances.iter().filter(|d| d.is_none()).count(),
             reclassified: false,
         }
@@ -146,14 +151,26 @@ impl Surface {
         self.band.distance(p).map(|d| d * self.lattice.spacing())
     }
 
-    /// The outward unit normal at band cell p, fitted to the coefficients around it.
-    pub fn normal(&self, p: [i64; 3]) -> Option<[f64; 3]> {
-        self.normal_fit.normal(&self.band, p)
+    /// The local model of the band cell in `slot` (see `model`), fitted on first use.
+    pub fn model(&self, slot: usize) -> Option<&LocalModel> {
+        self.models[slot]
+            .get_or_init(|| self.model_fit.fit(&self.band, self.band.point(slot)))
+            .as_ref()
     }
 
-    /// Bytes of the band (coefficients and look-up) and of the classification.
+    /// The outward unit normal at band cell p, from its local model at its centre.
+    pub fn normal(&self, p: [i64; 3]) -> Option<[f64; 3]> {
+        self.model(self.band.slot(p)?)?.normal([0.0; 3])
+    }
+
+    /// Bytes of the band (coefficients, look-up and the model cache) and of the
+    /// classification.
     pub fn bytes(&self) -> (usize, usize) {
-        (self.band.bytes(), self.classification.grid().bytes())
+        let models = self.models.capacity() * std::mem::size_of::<OnceLock<Option<LocalModel>>>();
+        (
+            self.band.bytes() + models,
+            self.classification.grid().bytes(),
+        )
     }
 }
 

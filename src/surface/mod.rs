@@ -11,8 +11,9 @@ mod coefficient;
 mod error;
 mod estimator;
 mod gradient;
+mod model;
 mod moments;
-mod normals;
+mod solve;
 
 pub use band::{BandKey, SurfaceBand};
 pub use build::{Surface, SurfaceParams};
@@ -20,4 +21,5 @@ pub use classify::Classification;
 pub use coefficient::{dequantize, quantize, COEFF_PER_CUBE_SIDE};
 pub use error::SurfaceError;
 pub use estimator::{Estimator, EstimatorSource};
+pub use model::{LocalModel, MODEL_RADIUS};
 pub use moments::MomentOperator;

@@ -1,0 +1,157 @@
+//! The local model of the smooth surface around a band cell: a weighted least-squares
+//! quadratic through the coefficients (signed distances) of the band cells within 2.1 cube
+//! sides, m(w) = c0 + g·w + ½ wᵀHw, w the offset from the cell centre in cube sides. The
+//! surface near the cell is m = 0 and its outward normal −∇m/|∇m|: this is how "surface
+//! normals are easily evaluated by using the coefficients" (paper, section 4), and how a
+//! ray finds a sub-voxel hit without seeing the facets of the Voronoi cells. A quadratic
+//! follows curvature where a plane would leave a bias of the order of the curvature
+//! (LATTICE_NOTES.md measured both); where too few cells surround a cell the fit falls
+//! back to a plane. Models are fitted lazily, once per band cell, and cached.
+
+use crate::lattice::Lattice;
+
+use super::band::SurfaceBand;
+use super::coefficient::{dequantize, is_saturated};
+use super::solve::solve;
+
+/// Band cells within this many cube sides take part in a cell's fit.
+pub const MODEL_RADIUS: f64 = 2.1;
+
+/// A fitted model: [c0, gx, gy, gz, hxx, hyy, hzz, hxy, hxz, hyz] with
+/// m(w) = c0 + g·w + ½(hxx wx² + hyy wy² + hzz wz²) + hxy wx wy + hxz wx wz + hyz wy wz.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalModel {
+    pub coeffs: [f32; 10],
+}
+
+impl LocalModel {
+    /// m(w).
+    #[inline]
+    pub fn value(&self, w: [f64; 3]) -> f64 {
+        let c = self.coeffs.map(|v| v as f64);
+        c[0] + c[1] * w[0]
+            + c[2] * w[1]
+            + c[3] * w[2]
+            + 0.5 * (c[4] * w[0] * w[0] + c[5] * w[1] * w[1] + c[6] * w[2] * w[2])
+            + c[7] * w[0] * w[1]
+            + c[8] * w[0] * w[2]
+            + c[9] * w[1] * w[2]
+    }
+
+    /// ∇m(w), per cube side.
+    #[inline]
+    pub fn gradient(&self, w: [f64; 3]) -> [f64; 3] {
+        let c = self.coeffs.map(|v| v as f64);
+        [
+            c[1] + c[4] * w[0] + c[7] * w[1] + c[8] * w[2],
+            c[2] + c[5] * w[1] + c[7] * w[0] + c[9] * w[2],
+            c[3] + c[6] * w[2] + c[8] * w[0] + c[9] * w[1],
+        ]
+    }
+
+    /// The outward unit normal −∇m/|∇m| at w, None where the model is flat.
+    pub fn normal(&self, w: [f64; 3]) -> Option<[f64; 3]> {
+        let g = self.gradient(w);
+        let m = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+        (m > 1e-9).then(|| g.map(|c| -c / m))
+    }
+}
+
+/// The neighbourhood used by every fit: lattice offsets and their positions in cube sides.
+#[derive(Debug, Clone)]
+pub struct ModelFit {
+    taps: Vec<([i64; 3], [f64; 3], f64)>,
+}
+
+fn monomials(w: [f64; 3]) -> [f64; 10] {
+    [
+        1.0,
+        w[0],
+        w[1],
+        w[2],
+        0.5 * w[0] * w[0],
+        0.5 * w[1] * w[1],
+        0.5 * w[2] * w[2],
+        w[0] * w[1],
+        w[0] * w[2],
+        w[1] * w[2],
+    ]
+}
+
+impl ModelFit {
+    pub fn new(lattice: &Lattice) -> Self {
+        let per_cube = lattice.unit_length() / lattice.spacing();
+        let reach = (MODEL_RADIUS / per_cube).ceil() as i64;
+        let mut taps = Vec::new();
+        for i in -reach..=reach {
+            for j in -reach..=reach {
+                for k in -reach..=reach {
+                    let off = [i, j, k];
+                    let w = off.map(|c| c as f64 * per_cube);
+                    let r = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+                    if lattice.kind.contains(off) && r <= MODEL_RADIUS {
+                        // Nearer cells count more: they describe the surface at this cell.
+                        let weight = (1.0 - (r / MODEL_RADIUS).powi(2)).powi(2) + 0.05;
+                        taps.push((off, w, weight));
+                    }
+                }
+            }
+        }
+        ModelFit { taps }
+    }
+
+    /// The model of band cell p, or None where fewer than four unsaturated band cells
+    /// surround it (no plane is defined).
+    pub fn fit(&self, band: &SurfaceBand, p: [i64; 3]) -> Option<LocalModel> {
+        let mut ata = [[0.0f64; 10]; 10];
+        let mut atb = [0.0f64; 10];
+        let mut count = 0;
+        for (off, w, weight) in &self.taps {
+            let q = [p[0] + off[0], p[1] + off[1], p[2] + off[2]];
+            let Some(c) = band.coefficient(q) else {
+                continue;
+            };
+            if is_saturated(c) {
+                continue;
+            }
+            let row = monomials(*w);
+            let c = dequantize(c);
+            for a in 0..10 {
+                let ra = row[a] * weight;
+                for b in a..10 {
+                    ata[a][b] += ra * row[b];
+                }
+                atb[a] += ra * c;
+            }
+            count += 1;
+        }
+        for a in 0..10 {
+            for b in 0..a {
+                ata[a][b] = ata[b][a];
+            }
+        }
+        // Twice as many cells as unknowns for a quadratic; else a plane.
+        if count >= 20 {
+            if let Some(x) = solve::<10>(ata, atb) {
+                return Some(LocalModel {
+                    coeffs: x.map(|v| v as f32),
+                });
+            }
+        }
+        if count < 4 {
+            return None;
+        }
+        let mut a4 = [[0.0f64; 4]; 4];
+        let mut b4 = [0.0f64; 4];
+        for a in 0..4 {
+            b4[a] = atb[a];
+            a4[a][..4].copy_from_slice(&ata[a][..4]);
+        }
+        let x = solve::<4>(a4, b4)?;
+        let mut coeffs = [0.0f32; 10];
+        for (c, v) in coeffs.iter_mut().zip(x) {
+            *c = v as f32;
+        }
+        Some(LocalModel { coeffs })
+    }
+}
