@@ -102,6 +102,8 @@ impl ModelFit {
 
     /// The model of band cell p, or None where fewer than four unsaturated band cells
     /// surround it (no plane is defined).
+    // Matrix code: row and column indices say more than iterator chains.
+    #[allow(clippy::needless_range_loop)]
     pub fn fit(&self, band: &SurfaceBand, p: [i64; 3]) -> Option<LocalModel> {
         let mut ata = [[0.0f64; 10]; 10];
         let mut atb = [0.0f64; 10];
