@@ -116,6 +116,9 @@ fn sphere_gradient_estimator_meets_its_goal_on_bcc() {
     let e = sphere_errors(LatticeKind::Bcc, false);
     println!("sphere r=20, 64³, BCC ρ=1, gradient: {e:?}");
     assert!(e.cells > 5000);
+    // The estimate is exact up to the int8 step: its error is the quantisation, ≤ a/254.
+    assert!(e.dist_max <= 0.5 / 127.0 + 1e-9, "{e:?}");
+    assert!(e.normal_mean <= 0.2, "{e:?}");
     assert!(e.dist_p95 <= 0.03, "{e:?}");
     assert!(e.normal_p95 <= 0.5, "{e:?}");
 }
@@ -125,6 +128,8 @@ fn sphere_moment_estimator_meets_its_goal_on_bcc() {
     let e = sphere_errors(LatticeKind::Bcc, true);
     println!("sphere r=20, 64³, BCC ρ=1, moments: {e:?}");
     assert!(e.dist_p95 <= 0.08, "{e:?}");
+    // Measured: mean 0.048, the curvature bias the planar bias table leaves.
+    assert!(e.dist_mean <= 0.06, "{e:?}");
     assert!(e.normal_p95 <= 2.0, "{e:?}");
 }
 
