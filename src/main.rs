@@ -1,10 +1,13 @@
 //! The `latticeray` command line: a thin layer over the library.
 
-use std::io::Write;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use latticeray::job::{load_volume, run, Scene};
 use latticeray::lattice::{trace_segment, Lattice, LatticeKind, Tracer};
+use latticeray::render::write_atomic;
 
 #[derive(Parser)]
 #[command(
@@ -36,6 +39,14 @@ enum Command {
         /// The exact Voronoi cell walk instead of the paper's line.
         #[arg(long)]
         walk: bool,
+    },
+    /// Render a scene (CONTRACT.md) to DIR/image.png, DIR/stats.json and the asked buffers.
+    Render {
+        /// The scene JSON file.
+        scene: PathBuf,
+        /// Output directory (created if missing).
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -84,6 +95,40 @@ fn broken_pipe_is_fine(e: std::io::Error) -> Result<(), String> {
     }
 }
 
+fn render(scene_path: &Path, out: &Path) -> Result<(), String> {
+    let text = std::fs::read_to_string(scene_path)
+        .map_err(|e| format!("cannot read the scene {}: {e}", scene_path.display()))?;
+    let scene = Scene::from_json(&text).map_err(|e| e.to_string())?;
+    let input = load_volume(&scene.volume).map_err(|e| e.to_string())?;
+    let tty = std::io::stderr().is_terminal();
+    let progress = |f: f64| {
+        if tty {
+            let done = (f * 30.0).round() as usize;
+            eprint!(
+                "\r[{}{}] {:3.0}%",
+                "#".repeat(done),
+                " ".repeat(30 - done.min(30)),
+                f * 100.0
+            );
+        }
+        true
+    };
+    let output = run(&scene, &input, &progress).map_err(|e| e.to_string())?;
+    if tty {
+        eprintln!();
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let mut written = output.frame.write_to_dir(out).map_err(|e| e.to_string())?;
+    let stats = serde_json::to_vec_pretty(&output.stats).map_err(|e| e.to_string())?;
+    let stats_path = out.join("stats.json");
+    write_atomic(&stats_path, &stats).map_err(|e| e.to_string())?;
+    written.push(stats_path);
+    for p in written {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -94,6 +139,7 @@ fn main() -> ExitCode {
             spacing,
             walk,
         } => trace(lattice, from, to, spacing, walk),
+        Command::Render { scene, out } => render(&scene, &out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

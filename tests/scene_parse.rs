@@ -2,8 +2,8 @@
 //! every out-of-range value is rejected with a message naming the field.
 
 use latticeray::job::scene::{
-    Endian, Estimator, FileVolume, LatticeSpec, OutputKind, SampleType, Scene, SceneError,
-    SurfaceSpec, VolumeSpec,
+    DType, Endian, Estimator, FileVolume, LatticeSpec, OutputKind, Scene, SceneError, SurfaceSpec,
+    VolumeSpec,
 };
 use latticeray::lattice::{LatticeKind, Tracer};
 use latticeray::render::{Antialias, Background, Material, Projection};
@@ -115,7 +115,7 @@ fn every_field_parses() {
         VolumeSpec::File(FileVolume {
             path: "/data/head.raw".into(),
             dims: Some([64, 64, 32]),
-            dtype: Some(SampleType::U16),
+            dtype: Some(DType::U16),
             endian: Some(Endian::Big),
             spacing: Some([1.0, 1.0, 2.5]),
         })

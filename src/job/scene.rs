@@ -21,6 +21,8 @@ use crate::lattice::{LatticeKind, Tracer};
 use crate::render::antialias::Antialias;
 use crate::render::camera::{Camera, CameraSpec};
 use crate::render::shading::{Background, LightSpec, Lights, Material};
+pub use crate::surface::Estimator;
+pub use crate::volume::ingest::{DType, Endian};
 
 /// Largest image side, in pixels.
 pub const MAX_IMAGE_SIDE: u32 = 8192;
@@ -108,27 +110,11 @@ pub struct FileVolume {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dims: Option<[usize; 3]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dtype: Option<SampleType>,
+    pub dtype: Option<DType>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub endian: Option<Endian>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spacing: Option<[f64; 3]>,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum SampleType {
-    U8,
-    U16,
-    I16,
-    F32,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Endian {
-    Little,
-    Big,
 }
 
 const VOLUME_KEYS: &[&str] = &["synthetic", "file"];
@@ -211,15 +197,6 @@ impl Default for LatticeSpec {
             density: default_density(),
         }
     }
-}
-
-/// How the surface inside a lattice cell is estimated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Estimator {
-    Moments,
-    #[default]
-    Gradient,
 }
 
 /// `{"estimator": …, "offset": d}`: `offset` shifts the surface along its normal (world

@@ -7,6 +7,10 @@ use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum RenderError {
+    #[error("cannot trace a ray: {0}")]
+    Trace(#[from] crate::lattice::LatticeError),
+    #[error("the render was cancelled")]
+    Cancelled,
     #[error("camera {field} must be finite numbers, got {value}")]
     NonFinite { field: &'static str, value: String },
     #[error("camera eye and target are the same point {0:?}: expected distinct points")]

@@ -5,8 +5,10 @@ pub mod antialias;
 mod atomic;
 pub mod camera;
 mod error;
+mod hit;
 mod npy;
 pub mod outputs;
+pub mod raycast;
 pub mod shading;
 pub mod vec3;
 
@@ -14,6 +16,7 @@ pub use antialias::{Antialias, CentreSample, EdgeThresholds};
 pub use atomic::write_atomic;
 pub use camera::{Camera, CameraSpec, Projection, Ray};
 pub use error::RenderError;
+pub use hit::{HitFinder, SurfaceHit, TraceResult};
 pub use outputs::Frame;
 pub use shading::{
     shade, shade_shadowed, Background, DirectionalLight, LightSpec, Lights, Material,

@@ -1,0 +1,225 @@
+//! One render job, start to end: the volume onto the lattice (sampled directly for
+//! synthetic volumes, resampled with the cubic B-spline for cubic ones, taken as it is
+//! when it already is on that lattice), the smooth surface, the frame, and the stats.
+//! The command line and the server both run jobs through `run`.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use crate::lattice::Tracer;
+use crate::render::raycast::{render, RenderOptions};
+use crate::render::{Camera, Frame, Lights};
+use crate::surface::{Estimator, EstimatorSource, MomentOperator, Surface, SurfaceParams};
+use crate::volume::bspline::BSpline;
+use crate::volume::resample::resample;
+use crate::volume::synthetic::sample_on_lattice;
+use crate::volume::{AnalyticScalarField, LatticeVolume};
+
+use super::input::VolumeInput;
+use super::scene::{OutputKind, Scene};
+use super::stats::{JobStats, LatticeStats, StepsPerRay, Timings};
+use super::truth::frame_errors;
+use super::JobError;
+
+/// A finished job: the frame (with the buffers the scene asked for) and its stats.
+#[derive(Debug, Clone)]
+pub struct JobOutput {
+    pub frame: Frame,
+    pub stats: JobStats,
+}
+
+/// Where the job reports its progress (0..1); answering false cancels it.
+pub type Progress<'a> = &'a (dyn Fn(f64) -> bool + Sync);
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// The input on the scene's lattice, and why resampling was skipped, if it was.
+pub fn lattice_volume(
+    input: &VolumeInput,
+    scene: &Scene,
+) -> Result<(LatticeVolume, Option<String>), JobError> {
+    let (kind, density) = (scene.lattice.kind, scene.lattice.density);
+    match input {
+        VolumeInput::Synthetic(spec) => Ok((
+            sample_on_lattice(spec, kind, density)?,
+            Some(
+                "synthetic volume: sampled directly on the lattice from its analytic field".into(),
+            ),
+        )),
+        VolumeInput::Cubic(v) => {
+            let r = resample(v, kind, density, false)?;
+            Ok((r.volume, r.skipped.map(str::to_string)))
+        }
+        VolumeInput::Lattice(v) => {
+            let same_kind = v.lattice.kind == kind;
+            if same_kind && (density - 1.0).abs() < 1e-9 {
+                Ok((
+                    v.as_ref().clone(),
+                    Some("the volume is already on this lattice".into()),
+                ))
+            } else {
+                Err(JobError::Unsupported(format!(
+                    "the volume is sampled on {} at its own density; render it with \
+                     \"lattice\": {{\"kind\": \"{}\", \"density\": 1}}",
+                    v.lattice.kind, v.lattice.kind
+                )))
+            }
+        }
+    }
+}
+
+/// The smooth surface with the scene's estimator. The gradient estimator needs the
+/// continuous field: the analytic one, or the B-spline of a cubic input. A volume given on
+/// a lattice has neither, so it uses the moment operator (noted in `skipped`).
+pub fn build_surface(
+    input: &VolumeInput,
+    volume: &LatticeVolume,
+    scene: &Scene,
+    skipped: &mut BTreeMap<String, String>,
+) -> Result<Surface, JobError> {
+    let params = SurfaceParams {
+        iso: scene.iso,
+        offset: scene.surface.offset,
+        world_max: input.world_max(),
+    };
+    let moments = || MomentOperator::for_lattice(&volume.lattice);
+    let surface = match (scene.surface.estimator, input) {
+        (Estimator::Moments, _) => {
+            Surface::build(volume, &EstimatorSource::Moments(&moments()), &params)?
+        }
+        (Estimator::Gradient, VolumeInput::Synthetic(spec)) => {
+            let field = spec.field();
+            let f = AnalyticScalarField(field.as_ref());
+            Surface::build(volume, &EstimatorSource::Gradient(&f), &params)?
+        }
+        (Estimator::Gradient, VolumeInput::Cubic(v)) => {
+            let spline = BSpline::interpolate(v)?;
+            Surface::build(volume, &EstimatorSource::Gradient(&spline), &params)?
+        }
+        (Estimator::Gradient, VolumeInput::Lattice(_)) => {
+            skipped.insert(
+                "gradient".into(),
+                "a volume given on a lattice has no continuous field: moments used".into(),
+            );
+            Surface::build(volume, &EstimatorSource::Moments(&moments()), &params)?
+        }
+    };
+    Ok(surface)
+}
+
+/// Runs a scene on its input volume.
+pub fn run(
+    scene: &Scene,
+    input: &VolumeInput,
+    progress: Progress<'_>,
+) -> Result<JobOutput, JobError> {
+    let start = Instant::now();
+    let mut timings = Timings::default();
+    let mut skipped = BTreeMap::new();
+    let check = |f: f64| {
+        if progress(f) {
+            Ok(())
+        } else {
+            Err(JobError::Cancelled)
+        }
+    };
+
+    let t = Instant::now();
+    let (volume, skip) = lattice_volume(input, scene)?;
+    timings.resample = ms(t);
+    if let Some(reason) = skip {
+        skipped.insert("resample".into(), reason);
+    }
+    check(0.2)?;
+
+    let t = Instant::now();
+    let surface = build_surface(input, &volume, scene, &mut skipped)?;
+    timings.surface = ms(t);
+    check(0.4)?;
+
+    let t = Instant::now();
+    let camera = Camera::new(&scene.camera, scene.image.width, scene.image.height)?;
+    let lights = Lights::new(&scene.lights)?;
+    let wants = |k: OutputKind| scene.outputs.contains(&k);
+    let synthetic = matches!(input, VolumeInput::Synthetic(_));
+    let opts = RenderOptions {
+        tracer: scene.tracer,
+        antialias: scene.image.antialias,
+        lights: &lights,
+        material: &scene.material,
+        background: scene.background.0,
+        shadows: scene.shadows,
+        // The errors against the truth need both buffers; they are dropped again below
+        // when the scene did not ask for them.
+        depth: wants(OutputKind::Depth) || synthetic,
+        normal: wants(OutputKind::Normal) || synthetic,
+    };
+    let render_progress = |f: f64| progress(0.4 + 0.6 * f);
+    let (mut frame, rstats) = match render(&surface, &camera, &opts, &render_progress) {
+        Err(crate::render::RenderError::Cancelled) => return Err(JobError::Cancelled),
+        r => r?,
+    };
+    timings.render = ms(t);
+    timings.total = ms(start);
+
+    let errors = match input {
+        VolumeInput::Synthetic(spec) if scene.surface.offset == 0.0 => {
+            let t = Instant::now();
+            let field = spec.field();
+            let e = frame_errors(&frame, &camera, field.as_ref(), scene.iso);
+            timings.errors = ms(t);
+            e
+        }
+        VolumeInput::Synthetic(_) => {
+            skipped.insert(
+                "errors".into(),
+                "the surface is offset: no analytic truth".into(),
+            );
+            None
+        }
+        _ => None,
+    };
+    if !wants(OutputKind::Depth) {
+        frame.depth = None;
+    }
+    if !wants(OutputKind::Normal) {
+        frame.normal = None;
+    }
+    let (band_bytes, class_bytes) = surface.bytes();
+    let stats = JobStats {
+        timings_ms: timings,
+        cached: Vec::new(),
+        skipped,
+        samples: volume.grid.layout().len(),
+        surface_cells: surface.band().len(),
+        rays: rstats.rays,
+        steps_per_ray: StepsPerRay {
+            mean: if rstats.rays == 0 {
+                0.0
+            } else {
+                rstats.steps_total as f64 / rstats.rays as f64
+            },
+            max: rstats.steps_max,
+        },
+        hits: rstats.hits,
+        lattice: LatticeStats {
+            kind: scene.lattice.kind.to_string(),
+            density: scene.lattice.density,
+            spacing: volume.lattice.spacing(),
+        },
+        estimator: match scene.surface.estimator {
+            Estimator::Moments => "moments".into(),
+            Estimator::Gradient => "gradient".into(),
+        },
+        tracer: match scene.tracer {
+            Tracer::Line => "line".into(),
+            Tracer::Walk => "walk".into(),
+        },
+        fallback_cells: surface.fallback_cells,
+        surface_bytes: band_bytes + class_bytes,
+        errors,
+    };
+    Ok(JobOutput { frame, stats })
+}

@@ -1,0 +1,57 @@
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use super::truth::FrameErrors;
+
+/// Milliseconds per stage (CONTRACT.md `stats.json`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Timings {
+    pub load: f64,
+    pub resample: f64,
+    pub surface: f64,
+    pub render: f64,
+    /// Comparing with the analytic truth (synthetic volumes only; not in `total`).
+    pub errors: f64,
+    pub total: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct StepsPerRay {
+    pub mean: f64,
+    pub max: u64,
+}
+
+/// The lattice a job used.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LatticeStats {
+    pub kind: String,
+    pub density: f64,
+    pub spacing: f64,
+}
+
+/// `stats.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JobStats {
+    pub timings_ms: Timings,
+    /// Stages taken from the cache.
+    pub cached: Vec<String>,
+    /// Stages (or parts) skipped, and why.
+    pub skipped: BTreeMap<String, String>,
+    /// Samples on the lattice.
+    pub samples: usize,
+    /// Cells of the smooth surface (the band).
+    pub surface_cells: usize,
+    pub rays: u64,
+    pub steps_per_ray: StepsPerRay,
+    /// Pixels whose centre ray hit the surface.
+    pub hits: u64,
+    pub lattice: LatticeStats,
+    pub estimator: String,
+    pub tracer: String,
+    /// Band cells without an estimate (given ±½ cube side by their class).
+    pub fallback_cells: usize,
+    pub surface_bytes: usize,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub errors: Option<FrameErrors>,
+}

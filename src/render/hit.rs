@@ -1,0 +1,238 @@
+//! Where a ray meets the smooth surface. The chosen tracer (the paper's line, or the exact
+//! cell walk) follows the ray through the lattice, clipped to the object's bounding box;
+//! at each step from a non-object cell into an object cell the local models of the band
+//! cells around the class change (`surface::LocalModel`, quadratics through the
+//! coefficients) are solved along the ray in closed form. A root is accepted only where
+//! it lies in the cell whose model gave it and the model rises into the object there; a
+//! class change without such a root (a ray grazing a cell corner) is no hit, and the trace
+//! goes on. So the hit point and the normal come from the coefficients, and neither the
+//! image nor the buffers show the facets of the Voronoi cells.
+
+use crate::lattice::{
+    clip_ray_to_box, nearest, CellWalk, DiscreteLine, LatticeError, TracePoint, Tracer,
+};
+use crate::surface::Surface;
+
+/// How far (cube sides) from a visited cell's centre its model's root is looked for: inside
+/// the 2.1 a the model was fitted over.
+const SEARCH_RADIUS: f64 = 1.6;
+
+/// A ray's first hit: distance along the unit direction, world point, outward normal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceHit {
+    pub t: f64,
+    pub point: [f64; 3],
+    pub normal: [f64; 3],
+}
+
+/// A hit (or none) and the tracer steps it took.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TraceResult {
+    pub hit: Option<SurfaceHit>,
+    pub steps: u64,
+}
+
+/// Everything a ray needs of the scene, prepared once per frame.
+pub struct HitFinder<'a> {
+    surface: &'a Surface,
+    tracer: Tracer,
+    /// The band's bounding box in lattice units, one unit wider on each side.
+    lo: [f64; 3],
+    hi: [f64; 3],
+    /// Distance (cube sides) from a cell centre within which a root belongs to that cell:
+    /// the Voronoi cell's circumradius (CC √3/2, BCC √5/4, FCC ½) with a margin.
+    cell_radius: f64,
+}
+
+fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+impl<'a> HitFinder<'a> {
+    pub fn new(surface: &'a Surface, tracer: Tracer) -> Self {
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for p in surface.band().points() {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a] as f64 - 1.0);
+                hi[a] = hi[a].max(p[a] as f64 + 1.0);
+            }
+        }
+        let circumradius = match surface.lattice().kind {
+            crate::lattice::LatticeKind::Cc => 0.866,
+            crate::lattice::LatticeKind::Bcc => 0.559,
+            crate::lattice::LatticeKind::Fcc => 0.5,
+        };
+        HitFinder {
+            surface,
+            tracer,
+            lo,
+            hi,
+            cell_radius: circumradius * 1.05,
+        }
+    }
+
+    /// The first hit of origin + t·dir (world, dir unit) with t in [t_min, t_max].
+    pub fn first_hit(
+        &self,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        t_min: f64,
+        t_max: f64,
+    ) -> Result<TraceResult, LatticeError> {
+        let miss = TraceResult {
+            hit: None,
+            steps: 0,
+        };
+        if self.surface.band().is_empty() {
+            return Ok(miss);
+        }
+        let lattice = self.surface.lattice();
+        let o = lattice.to_lattice(origin);
+        let d = lattice.dir_to_lattice(dir);
+        let Some((t0, t1)) = clip_ray_to_box(o, d, self.lo, self.hi, t_min) else {
+            return Ok(miss);
+        };
+        let t1 = t1.min(t_max);
+        if t0 > t1 {
+            return Ok(miss);
+        }
+        let kind = lattice.kind;
+        match self.tracer {
+            Tracer::Line => Ok(self.scan(DiscreteLine::new(kind, o, d, t0, t1)?, origin, dir)),
+            Tracer::Walk => Ok(self.scan(CellWalk::new(kind, o, d, t0, t1)?, origin, dir)),
+        }
+    }
+
+    fn scan(
+        &self,
+        trace: impl Iterator<Item = TracePoint>,
+        origin: [f64; 3],
+        dir: [f64; 3],
+    ) -> TraceResult {
+        let s = self.surface;
+        let mut prev: Option<[i64; 3]> = None;
+        let mut prev_object = false;
+        let mut steps = 0u64;
+        for tp in trace {
+            steps += 1;
+            let object = s.is_object(tp.point);
+            if object && prev.is_none() {
+                // The eye is inside the object: it sees the inside of the surface at once.
+                let hit = SurfaceHit {
+                    t: tp.t,
+                    point: add(origin, scale(dir, tp.t)),
+                    normal: scale(dir, -1.0),
+                };
+                return TraceResult {
+                    hit: Some(hit),
+                    steps: steps - 1,
+                };
+            }
+            // At a class change, and in the band cells just inside it, look for the root.
+            if object && (!prev_object || s.band().slot(tp.point).is_some()) {
+                let mut best: Option<SurfaceHit> = None;
+                for c in prev.into_iter().chain(std::iter::once(tp.point)) {
+                    // The paper's line visits cells up to 0.83 a off the ray, so a first
+                    // root is taken anywhere in the model's own reach...
+                    if let Some(h) = self.root_in_cell(c, origin, dir, SEARCH_RADIUS) {
+                        if best.is_none_or(|b| h.t < b.t) {
+                            best = Some(h);
+                        }
+                    }
+                }
+                if let Some(first) = best {
+                    // ...and then solved again with the model of the cell that holds it.
+                    let lattice = s.lattice();
+                    let q = nearest(lattice.kind, lattice.to_lattice(first.point));
+                    let hit = self
+                        .root_in_cell(q, origin, dir, self.cell_radius)
+                        .unwrap_or(first);
+                    return TraceResult {
+                        hit: Some(hit),
+                        steps: steps - 1,
+                    };
+                }
+            }
+            prev = Some(tp.point);
+            prev_object = object;
+        }
+        TraceResult {
+            hit: None,
+            steps: steps.saturating_sub(1),
+        }
+    }
+
+    /// The first entering root of band cell c's model along the ray within `radius` cube
+    /// sides of the cell centre.
+    fn root_in_cell(
+        &self,
+        c: [i64; 3],
+        origin: [f64; 3],
+        dir: [f64; 3],
+        radius: f64,
+    ) -> Option<SurfaceHit> {
+        let s = self.surface;
+        let slot = s.band().slot(c)?;
+        let model = s.model(slot)?;
+        let a = s.lattice().spacing();
+        let centre = s.lattice().point_to_world(c);
+        // Parametrise by s (cube sides) around the ray point nearest the cell centre.
+        let rel = [
+            centre[0] - origin[0],
+            centre[1] - origin[1],
+            centre[2] - origin[2],
+        ];
+        let tc = rel[0] * dir[0] + rel[1] * dir[1] + rel[2] * dir[2];
+        let wc = [
+            (origin[0] + tc * dir[0] - centre[0]) / a,
+            (origin[1] + tc * dir[1] - centre[1]) / a,
+            (origin[2] + tc * dir[2] - centre[2]) / a,
+        ];
+        let q0 = model.value(wc);
+        let qp = model.value(add(wc, dir));
+        let qm = model.value(add(wc, scale(dir, -1.0)));
+        let (qa, qb, qc) = ((qp + qm) / 2.0 - q0, (qp - qm) / 2.0, q0);
+        let roots = quadratic_roots(qa, qb, qc);
+        let mut best: Option<f64> = None;
+        for r in roots.into_iter().flatten() {
+            let w = add(wc, scale(dir, r));
+            let dist = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+            let rising = 2.0 * qa * r + qb > 0.0;
+            if rising && dist <= radius && best.is_none_or(|b| r < b) {
+                best = Some(r);
+            }
+        }
+        let r = best?;
+        let t = tc + r * a;
+        let w = add(wc, scale(dir, r));
+        Some(SurfaceHit {
+            t,
+            point: add(origin, scale(dir, t)),
+            normal: model.normal(w)?,
+        })
+    }
+}
+
+/// Real roots of a·s² + b·s + c, stable for either sign of b and for a ≈ 0.
+fn quadratic_roots(a: f64, b: f64, c: f64) -> [Option<f64>; 2] {
+    let scale = a.abs().max(b.abs()).max(c.abs());
+    if scale == 0.0 || !scale.is_finite() {
+        return [None, None];
+    }
+    if a.abs() <= 1e-12 * scale {
+        return [(b != 0.0).then(|| -c / b), None];
+    }
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        return [None, None];
+    }
+    let q = -0.5 * (b + b.signum() * disc.sqrt());
+    if q == 0.0 {
+        return [Some(0.0), None];
+    }
+    [Some(q / a), Some(c / q)]
+}

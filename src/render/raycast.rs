@@ -1,0 +1,225 @@
+//! Ray casting a frame: per pixel the centre ray (its depth and normal go to the buffers)
+//! and, with antialiasing, N×N stratified sub-pixel rays averaged into the colour, or, in
+//! `adaptive` mode, a first pass of centre rays and ADAPTIVE_N² rays only where
+//! neighbouring pixels differ. Rows are rendered in parallel and written in order, so the
+//! output does not depend on the number of threads.
+
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+
+use crate::lattice::Tracer;
+use crate::surface::Surface;
+
+use super::antialias::{needs_refinement, sample_positions, Antialias, CentreSample, ADAPTIVE_N};
+use super::camera::{Camera, Ray};
+use super::hit::{HitFinder, SurfaceHit};
+use super::shading::{shade_shadowed, to_rgb8, Lights, Material};
+use super::{Frame, RenderError};
+
+/// How to render one frame.
+pub struct RenderOptions<'a> {
+    pub tracer: Tracer,
+    pub antialias: Antialias,
+    pub lights: &'a Lights,
+    pub material: &'a Material,
+    pub background: [f64; 3],
+    pub shadows: bool,
+    pub depth: bool,
+    pub normal: bool,
+}
+
+/// What the frame cost.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RenderStats {
+    /// Rays traced: centre, sub-pixel and shadow rays.
+    pub rays: u64,
+    pub steps_total: u64,
+    pub steps_max: u64,
+    /// Pixels whose centre ray hit the surface.
+    pub hits: u64,
+    /// Pixels that got more than one sample.
+    pub supersampled: u64,
+}
+
+/// A progress sink: told the fraction done, answers whether to go on.
+pub type Progress<'a> = &'a (dyn Fn(f64) -> bool + Sync);
+
+struct Counters {
+    rays: AtomicU64,
+    steps: AtomicU64,
+    steps_max: AtomicU64,
+}
+
+struct Caster<'a> {
+    finder: HitFinder<'a>,
+    camera: &'a Camera,
+    opts: &'a RenderOptions<'a>,
+    /// How far a shadow ray starts off the surface: one cube side, past the hit's own cell.
+    shadow_offset: f64,
+    counters: Counters,
+}
+
+impl Caster<'_> {
+    fn trace(&self, origin: [f64; 3], dir: [f64; 3]) -> Result<Option<SurfaceHit>, RenderError> {
+        let r = self.finder.first_hit(origin, dir, 0.0, f64::INFINITY)?;
+        self.counters.rays.fetch_add(1, Ordering::Relaxed);
+        self.counters.steps.fetch_add(r.steps, Ordering::Relaxed);
+        self.counters
+            .steps_max
+            .fetch_max(r.steps, Ordering::Relaxed);
+        Ok(r.hit)
+    }
+
+    /// The colour seen along a ray, and its hit.
+    fn sample(&self, ray: &Ray) -> Result<([f32; 3], Option<SurfaceHit>), RenderError> {
+        let Some(hit) = self.trace(ray.origin, ray.direction)? else {
+            return Ok((self.opts.background.map(|c| c as f32), None));
+        };
+        let view = ray.direction.map(|c| -c);
+        let mut failure = None;
+        let color = shade_shadowed(
+            hit.normal,
+            view,
+            self.opts.lights,
+            self.opts.material,
+            |light| {
+                if !self.opts.shadows {
+                    return 1.0;
+                }
+                let o = [0, 1, 2].map(|a| hit.point[a] + hit.normal[a] * self.shadow_offset);
+                match self.trace(o, light.direction) {
+                    Ok(Some(_)) => 0.0,
+                    Ok(None) => 1.0,
+                    Err(e) => {
+                        failure = Some(e);
+                        1.0
+                    }
+                }
+            },
+        );
+        match failure {
+            Some(e) => Err(e),
+            None => Ok((color, Some(hit))),
+        }
+    }
+
+    /// The averaged colour of pixel (i, j) over n×n samples.
+    fn supersample(&self, i: u32, j: u32, n: u32) -> Result<[u8; 3], RenderError> {
+        let mut sum = [0.0f32; 3];
+        for [x, y] in sample_positions(i, j, n) {
+            let (c, _) = self.sample(&self.camera.ray_at(x, y))?;
+            for a in 0..3 {
+                sum[a] += c[a];
+            }
+        }
+        let k = (n * n) as f32;
+        Ok(to_rgb8(sum.map(|s| s / k)))
+    }
+}
+
+/// One pixel of the first pass: the centre ray's colour and hit.
+type CentrePixel = ([u8; 3], Option<SurfaceHit>);
+
+pub fn render(
+    surface: &Surface,
+    camera: &Camera,
+    opts: &RenderOptions<'_>,
+    progress: Progress<'_>,
+) -> Result<(Frame, RenderStats), RenderError> {
+    let (w, h) = (camera.width(), camera.height());
+    let caster = Caster {
+        finder: HitFinder::new(surface, opts.tracer),
+        camera,
+        opts,
+        shadow_offset: surface.lattice().spacing(),
+        counters: Counters {
+            rays: AtomicU64::new(0),
+            steps: AtomicU64::new(0),
+            steps_max: AtomicU64::new(0),
+        },
+    };
+    let grid = match opts.antialias {
+        Antialias::Grid(n) => n.max(1),
+        Antialias::Adaptive => 1,
+    };
+    let rows_done = AtomicUsize::new(0);
+    let passes = if opts.antialias == Antialias::Adaptive {
+        2.0
+    } else {
+        1.0
+    };
+    let report = |rows: usize| -> Result<(), RenderError> {
+        if progress(rows as f64 / (h as f64 * passes)) {
+            Ok(())
+        } else {
+            Err(RenderError::Cancelled)
+        }
+    };
+    let rows: Vec<Vec<CentrePixel>> = (0..h)
+        .into_par_iter()
+        .map(|j| {
+            let row = (0..w)
+                .map(|i| {
+                    let (c, hit) = caster.sample(&camera.pixel_ray(i, j))?;
+                    let color = if grid > 1 {
+                        caster.supersample(i, j, grid)?
+                    } else {
+                        to_rgb8(c)
+                    };
+                    Ok((color, hit))
+                })
+                .collect::<Result<Vec<_>, RenderError>>()?;
+            report(rows_done.fetch_add(1, Ordering::Relaxed) + 1)?;
+            Ok(row)
+        })
+        .collect::<Result<_, RenderError>>()?;
+    let mut pixels: Vec<CentrePixel> = rows.into_iter().flatten().collect();
+    let mut supersampled = if grid > 1 { pixels.len() as u64 } else { 0 };
+    if opts.antialias == Antialias::Adaptive {
+        let first: Vec<CentreSample> = pixels
+            .iter()
+            .map(|(_, hit)| CentreSample {
+                depth: hit.map(|h| h.t),
+                normal: hit.map_or([0.0; 3], |h| h.normal),
+            })
+            .collect();
+        let flags = needs_refinement(w, h, &first, &Default::default())?;
+        let refined: Vec<(usize, [u8; 3])> = flags
+            .par_iter()
+            .enumerate()
+            .filter(|(_, &f)| f)
+            .map(|(k, _)| {
+                let (i, j) = ((k % w as usize) as u32, (k / w as usize) as u32);
+                Ok((k, caster.supersample(i, j, ADAPTIVE_N)?))
+            })
+            .collect::<Result<_, RenderError>>()?;
+        supersampled = refined.len() as u64;
+        for (k, c) in refined {
+            pixels[k].0 = c;
+        }
+        report(2 * h as usize)?;
+    }
+    let mut frame = Frame::new(
+        w,
+        h,
+        to_rgb8(opts.background.map(|c| c as f32)),
+        opts.depth,
+        opts.normal,
+    )?;
+    let mut hits = 0;
+    for (k, (color, hit)) in pixels.iter().enumerate() {
+        let (i, j) = ((k % w as usize) as u32, (k / w as usize) as u32);
+        hits += hit.is_some() as u64;
+        let buf = hit.map(|h| (h.t as f32, h.normal.map(|c| c as f32)));
+        frame.set(i, j, *color, buf)?;
+    }
+    let c = &caster.counters;
+    let stats = RenderStats {
+        rays: c.rays.load(Ordering::Relaxed),
+        steps_total: c.steps.load(Ordering::Relaxed),
+        steps_max: c.steps_max.load(Ordering::Relaxed),
+        hits,
+        supersampled,
+    };
+    Ok((frame, stats))
+}
