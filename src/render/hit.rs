@@ -134,27 +134,31 @@ impl<'a> HitFinder<'a> {
             }
             // At a class change, and in the band cells just inside it, look for the root.
             if object && (!prev_object || s.band().slot(tp.point).is_some()) {
-                let mut best: Option<SurfaceHit> = None;
-                for c in prev.into_iter().chain(std::iter::once(tp.point)) {
-                    // The paper's line visits cells up to 0.83 a off the ray, so a first
-                    // root is taken anywhere in the model's own reach...
-                    if let Some(h) = self.root_in_cell(c, origin, dir, SEARCH_RADIUS) {
-                        if best.is_none_or(|b| h.t < b.t) {
-                            best = Some(h);
-                        }
-                    }
+                // The paper's line visits cells up to 0.83 a off the ray, so candidate
+                // roots are taken anywhere in the models' own reach, then each, nearest
+                // first, is solved again with the model of the cell that holds it.
+                let mut candidates: [Option<SurfaceHit>; 2] = [None, None];
+                for (slot, c) in candidates
+                    .iter_mut()
+                    .zip(prev.into_iter().chain([tp.point]))
+                {
+                    *slot = self.root_in_cell(c, origin, dir, SEARCH_RADIUS);
                 }
-                if let Some(first) = best {
-                    // ...and then solved again with the model of the cell that holds it.
-                    let lattice = s.lattice();
+                if candidates[0]
+                    .zip(candidates[1])
+                    .is_some_and(|(a, b)| b.t < a.t)
+                {
+                    candidates.swap(0, 1);
+                }
+                let lattice = s.lattice();
+                for first in candidates.into_iter().flatten() {
                     let q = nearest(lattice.kind, lattice.to_lattice(first.point));
-                    let hit = self
-                        .root_in_cell(q, origin, dir, self.cell_radius)
-                        .unwrap_or(first);
-                    return TraceResult {
-                        hit: Some(hit),
-                        steps: steps - 1,
-                    };
+                    if let Some(hit) = self.root_in_cell(q, origin, dir, self.cell_radius) {
+                        return TraceResult {
+                            hit: Some(hit),
+                            steps: steps - 1,
+                        };
+                    }
                 }
             }
             prev = Some(tp.point);

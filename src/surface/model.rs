@@ -17,6 +17,9 @@ use super::solve::solve;
 /// Band cells within this many cube sides take part in a cell's fit.
 pub const MODEL_RADIUS: f64 = 2.1;
 
+/// The ridge on the quadratic terms, relative to the total weight of the fit.
+const RIDGE: f64 = 1e-3;
+
 /// A fitted model: [c0, gx, gy, gz, hxx, hyy, hzz, hxy, hxz, hyz] with
 /// m(w) = c0 + g·w + ½(hxx wx² + hyy wy² + hzz wz²) + hxy wx wy + hxz wx wz + hyz wy wz.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -132,8 +135,15 @@ impl ModelFit {
                 ata[a][b] = ata[b][a];
             }
         }
-        // Twice as many cells as unknowns for a quadratic; else a plane.
-        if count >= 20 {
+        // A thin band (two layers of cells, as on CC) leaves the curvature across the
+        // surface undetermined: w_n² is nearly constant there. A small ridge on the
+        // second-order terms settles those at zero instead of making the system singular.
+        let ridge = RIDGE * ata[0][0];
+        for (a, row) in ata.iter_mut().enumerate().skip(4) {
+            row[a] += ridge;
+        }
+        // More cells than unknowns for a quadratic (the ridge keeps it posed); else a plane.
+        if count >= 12 {
             if let Some(x) = solve::<10>(ata, atb) {
                 return Some(LocalModel {
                     coeffs: x.map(|v| v as f32),
