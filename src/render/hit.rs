@@ -134,28 +134,24 @@ impl<'a> HitFinder<'a> {
             }
             // At a class change, and in the band cells just inside it, look for the root.
             if object && (!prev_object || s.band().slot(tp.point).is_some()) {
-                // The paper's line visits cells up to 0.83 a off the ray, so candidate
-                // roots are taken anywhere in the models' own reach, then each, nearest
-                // first, is solved again with the model of the cell that holds it.
-                let mut candidates: [Option<SurfaceHit>; 2] = [None, None];
-                for (slot, c) in candidates
-                    .iter_mut()
-                    .zip(prev.into_iter().chain([tp.point]))
-                {
-                    *slot = self.root_in_cell(c, origin, dir, SEARCH_RADIUS);
-                }
-                if candidates[0]
-                    .zip(candidates[1])
-                    .is_some_and(|(a, b)| b.t < a.t)
-                {
-                    candidates.swap(0, 1);
-                }
+                // The paper's line visits cells up to 0.83 a off the ray, so a candidate
+                // root is taken anywhere in the model's own reach (the object cell's model
+                // first), and kept if it lies in that cell, or else solved again with the
+                // model of the cell that holds it.
                 let lattice = s.lattice();
-                for first in candidates.into_iter().flatten() {
+                for c in std::iter::once(tp.point).chain(prev) {
+                    let Some(first) = self.root_in_cell(c, origin, dir, SEARCH_RADIUS) else {
+                        continue;
+                    };
                     let q = nearest(lattice.kind, lattice.to_lattice(first.point));
-                    if let Some(hit) = self.root_in_cell(q, origin, dir, self.cell_radius) {
+                    let hit = if q == c {
+                        Some(first)
+                    } else {
+                        self.root_in_cell(q, origin, dir, self.cell_radius)
+                    };
+                    if hit.is_some() {
                         return TraceResult {
-                            hit: Some(hit),
+                            hit,
                             steps: steps - 1,
                         };
                     }

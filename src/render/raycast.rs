@@ -16,6 +16,9 @@ use super::hit::{HitFinder, SurfaceHit};
 use super::shading::{shade_shadowed, to_rgb8, Lights, Material};
 use super::{Frame, RenderError};
 
+/// Side of the square tiles the frame is rendered in, pixels.
+const TILE: u32 = 16;
+
 /// How to render one frame.
 pub struct RenderOptions<'a> {
     pub tracer: Tracer,
@@ -142,38 +145,57 @@ pub fn render(
         Antialias::Grid(n) => n.max(1),
         Antialias::Adaptive => 1,
     };
-    let rows_done = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let tile_count = (w.div_ceil(TILE) * h.div_ceil(TILE)) as f64;
     let passes = if opts.antialias == Antialias::Adaptive {
         2.0
     } else {
         1.0
     };
-    let report = |rows: usize| -> Result<(), RenderError> {
-        if progress(rows as f64 / (h as f64 * passes)) {
+    let report = |tiles: usize| -> Result<(), RenderError> {
+        if progress(tiles as f64 / (tile_count * passes)) {
             Ok(())
         } else {
             Err(RenderError::Cancelled)
         }
     };
-    let rows: Vec<Vec<CentrePixel>> = (0..h)
+    // Square tiles rather than rows: neighbouring rays touch the same band cells and
+    // models, so a tile's rays find them in cache.
+    let tiles_x = w.div_ceil(TILE);
+    let tiles_y = h.div_ceil(TILE);
+    let tiles = (tiles_x * tiles_y) as usize;
+    let tile_pixels: Vec<Vec<CentrePixel>> = (0..tiles)
         .into_par_iter()
-        .map(|j| {
-            let row = (0..w)
-                .map(|i| {
+        .map(|t| {
+            let (tx, ty) = (t as u32 % tiles_x, t as u32 / tiles_x);
+            let mut out = Vec::with_capacity((TILE * TILE) as usize);
+            for j in ty * TILE..((ty + 1) * TILE).min(h) {
+                for i in tx * TILE..((tx + 1) * TILE).min(w) {
                     let (c, hit) = caster.sample(&camera.pixel_ray(i, j))?;
                     let color = if grid > 1 {
                         caster.supersample(i, j, grid)?
                     } else {
                         to_rgb8(c)
                     };
-                    Ok((color, hit))
-                })
-                .collect::<Result<Vec<_>, RenderError>>()?;
-            report(rows_done.fetch_add(1, Ordering::Relaxed) + 1)?;
-            Ok(row)
+                    out.push((color, hit));
+                }
+            }
+            report(done.fetch_add(1, Ordering::Relaxed) + 1)?;
+            Ok(out)
         })
         .collect::<Result<_, RenderError>>()?;
-    let mut pixels: Vec<CentrePixel> = rows.into_iter().flatten().collect();
+    let mut pixels: Vec<CentrePixel> = vec![([0; 3], None); (w * h) as usize];
+    for (t, tile) in tile_pixels.into_iter().enumerate() {
+        let (tx, ty) = (t as u32 % tiles_x, t as u32 / tiles_x);
+        let mut it = tile.into_iter();
+        for j in ty * TILE..((ty + 1) * TILE).min(h) {
+            for i in tx * TILE..((tx + 1) * TILE).min(w) {
+                if let Some(p) = it.next() {
+                    pixels[(j * w + i) as usize] = p;
+                }
+            }
+        }
+    }
     let mut supersampled = if grid > 1 { pixels.len() as u64 } else { 0 };
     if opts.antialias == Antialias::Adaptive {
         let first: Vec<CentreSample> = pixels
@@ -197,7 +219,7 @@ pub fn render(
         for (k, c) in refined {
             pixels[k].0 = c;
         }
-        report(2 * h as usize)?;
+        report(2 * tile_count as usize)?;
     }
     let mut frame = Frame::new(
         w,
