@@ -30,13 +30,23 @@ pub struct SurfaceHit {
 pub struct TraceResult {
     pub hit: Option<SurfaceHit>,
     pub steps: u64,
+    /// Empty blocks of the occupancy grid crossed without tracing.
+    pub empty_blocks: u64,
+}
+
+/// What a trace carries along.
+struct ScanState {
+    prev: Option<[i64; 3]>,
+    prev_object: bool,
+    steps: u64,
+    hit: Option<SurfaceHit>,
 }
 
 /// Everything a ray needs of the scene, prepared once per frame.
 pub struct HitFinder<'a> {
     surface: &'a Surface,
     tracer: Tracer,
-    /// The band's bounding box in lattice units, one unit wider on each side.
+    /// The band's bounding box in lattice units (the occupancy grid's).
     lo: [f64; 3],
     hi: [f64; 3],
     /// Distance (cube sides) from a cell centre within which a root belongs to that cell:
@@ -54,18 +64,12 @@ fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
 
 impl<'a> HitFinder<'a> {
     pub fn new(surface: &'a Surface, tracer: Tracer) -> Self {
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for p in surface.band().points() {
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a] as f64 - 1.0);
-                hi[a] = hi[a].max(p[a] as f64 + 1.0);
-            }
-        }
         let circumradius = match surface.lattice().kind {
             crate::lattice::LatticeKind::Cc => 0.866,
             crate::lattice::LatticeKind::Bcc => 0.559,
             crate::lattice::LatticeKind::Fcc => 0.5,
         };
+        let (lo, hi) = surface.occupancy().bounds();
         HitFinder {
             surface,
             tracer,
@@ -86,6 +90,7 @@ impl<'a> HitFinder<'a> {
         let miss = TraceResult {
             hit: None,
             steps: 0,
+            empty_blocks: 0,
         };
         if self.surface.band().is_empty() {
             return Ok(miss);
@@ -101,45 +106,65 @@ impl<'a> HitFinder<'a> {
             return Ok(miss);
         }
         let kind = lattice.kind;
+        let mut state = ScanState {
+            prev: None,
+            prev_object: false,
+            steps: 0,
+            hit: None,
+        };
+        let Some((start, empty)) = self.surface.occupancy().first_occupied(o, d, t0, t1) else {
+            return Ok(miss);
+        };
+        let eye_inside = start <= t0;
         match self.tracer {
-            Tracer::Line => Ok(self.scan(DiscreteLine::new(kind, o, d, t0, t1)?, origin, dir)),
-            Tracer::Walk => Ok(self.scan(CellWalk::new(kind, o, d, t0, t1)?, origin, dir)),
+            Tracer::Line => {
+                let line = DiscreteLine::new(kind, o, d, start, t1)?;
+                self.scan(line, origin, dir, eye_inside, &mut state);
+            }
+            Tracer::Walk => {
+                let walk = CellWalk::new(kind, o, d, start, t1)?;
+                self.scan(walk, origin, dir, eye_inside, &mut state);
+            }
         }
+        Ok(TraceResult {
+            hit: state.hit,
+            steps: state.steps,
+            empty_blocks: empty,
+        })
     }
 
+    /// Follows the trace until it finds the hit (then true) or ends.
     fn scan(
         &self,
         trace: impl Iterator<Item = TracePoint>,
         origin: [f64; 3],
         dir: [f64; 3],
-    ) -> TraceResult {
+        eye_inside: bool,
+        st: &mut ScanState,
+    ) -> bool {
         let s = self.surface;
-        let mut prev: Option<[i64; 3]> = None;
-        let mut prev_object = false;
-        let mut steps = 0u64;
         for tp in trace {
-            steps += 1;
+            if st.prev.is_some() {
+                st.steps += 1;
+            }
             let object = s.is_object(tp.point);
-            if object && prev.is_none() {
+            if object && st.prev.is_none() && eye_inside {
                 // The eye is inside the object: it sees the inside of the surface at once.
-                let hit = SurfaceHit {
+                st.hit = Some(SurfaceHit {
                     t: tp.t,
                     point: add(origin, scale(dir, tp.t)),
                     normal: scale(dir, -1.0),
-                };
-                return TraceResult {
-                    hit: Some(hit),
-                    steps: steps - 1,
-                };
+                });
+                return true;
             }
             // At a class change, and in the band cells just inside it, look for the root.
-            if object && (!prev_object || s.band().slot(tp.point).is_some()) {
+            if object && (!st.prev_object || s.band().slot(tp.point).is_some()) {
                 // The paper's line visits cells up to 0.83 a off the ray, so a candidate
                 // root is taken anywhere in the model's own reach (the object cell's model
                 // first), and kept if it lies in that cell, or else solved again with the
                 // model of the cell that holds it.
                 let lattice = s.lattice();
-                for c in std::iter::once(tp.point).chain(prev) {
+                for c in std::iter::once(tp.point).chain(st.prev) {
                     let Some(first) = self.root_in_cell(c, origin, dir, SEARCH_RADIUS) else {
                         continue;
                     };
@@ -150,20 +175,15 @@ impl<'a> HitFinder<'a> {
                         self.root_in_cell(q, origin, dir, self.cell_radius)
                     };
                     if hit.is_some() {
-                        return TraceResult {
-                            hit,
-                            steps: steps - 1,
-                        };
+                        st.hit = hit;
+                        return true;
                     }
                 }
             }
-            prev = Some(tp.point);
-            prev_object = object;
+            st.prev = Some(tp.point);
+            st.prev_object = object;
         }
-        TraceResult {
-            hit: None,
-            steps: steps.saturating_sub(1),
-        }
+        false
     }
 
     /// The first entering root of band cell c's model along the ray within `radius` cube

@@ -38,7 +38,8 @@ pub struct RenderStats {
     pub rays: u64,
     pub steps_total: u64,
     pub steps_max: u64,
-    /// Pixels whose centre ray hit the surface.
+    /// Pixels with a ray that hit the surface (the centre ray, or any sample where the
+    /// centre ray was not needed).
     pub hits: u64,
     /// Pixels that got more than one sample.
     pub supersampled: u64,
@@ -106,22 +107,25 @@ impl Caster<'_> {
         }
     }
 
-    /// The averaged colour of pixel (i, j) over n×n samples.
-    fn supersample(&self, i: u32, j: u32, n: u32) -> Result<[u8; 3], RenderError> {
+    /// The averaged colour of pixel (i, j) over n×n samples, and whether any sample hit.
+    fn supersample(&self, i: u32, j: u32, n: u32) -> Result<([u8; 3], bool), RenderError> {
         let mut sum = [0.0f32; 3];
+        let mut any = false;
         for [x, y] in sample_positions(i, j, n) {
-            let (c, _) = self.sample(&self.camera.ray_at(x, y))?;
+            let (c, hit) = self.sample(&self.camera.ray_at(x, y))?;
+            any |= hit.is_some();
             for a in 0..3 {
                 sum[a] += c[a];
             }
         }
         let k = (n * n) as f32;
-        Ok(to_rgb8(sum.map(|s| s / k)))
+        Ok((to_rgb8(sum.map(|s| s / k)), any))
     }
 }
 
-/// One pixel of the first pass: the centre ray's colour and hit.
-type CentrePixel = ([u8; 3], Option<SurfaceHit>);
+/// One pixel of the first pass: its colour, the centre ray's hit (when traced), and
+/// whether any of its rays hit.
+type CentrePixel = ([u8; 3], Option<SurfaceHit>, bool);
 
 pub fn render(
     surface: &Surface,
@@ -145,6 +149,7 @@ pub fn render(
         Antialias::Grid(n) => n.max(1),
         Antialias::Adaptive => 1,
     };
+    let centre_needed = opts.depth || opts.normal;
     let done = AtomicUsize::new(0);
     let tile_count = (w.div_ceil(TILE) * h.div_ceil(TILE)) as f64;
     let passes = if opts.antialias == Antialias::Adaptive {
@@ -171,20 +176,28 @@ pub fn render(
             let mut out = Vec::with_capacity((TILE * TILE) as usize);
             for j in ty * TILE..((ty + 1) * TILE).min(h) {
                 for i in tx * TILE..((tx + 1) * TILE).min(w) {
-                    let (c, hit) = caster.sample(&camera.pixel_ray(i, j))?;
-                    let color = if grid > 1 {
-                        caster.supersample(i, j, grid)?
+                    // With supersampling the centre ray only feeds the buffers (and the
+                    // adaptive pass): skip it when nothing needs it.
+                    let pixel = if grid > 1 && !centre_needed {
+                        let (color, any) = caster.supersample(i, j, grid)?;
+                        (color, None, any)
                     } else {
-                        to_rgb8(c)
+                        let (c, hit) = caster.sample(&camera.pixel_ray(i, j))?;
+                        let (color, any) = if grid > 1 {
+                            caster.supersample(i, j, grid)?
+                        } else {
+                            (to_rgb8(c), false)
+                        };
+                        (color, hit, any || hit.is_some())
                     };
-                    out.push((color, hit));
+                    out.push(pixel);
                 }
             }
             report(done.fetch_add(1, Ordering::Relaxed) + 1)?;
             Ok(out)
         })
         .collect::<Result<_, RenderError>>()?;
-    let mut pixels: Vec<CentrePixel> = vec![([0; 3], None); (w * h) as usize];
+    let mut pixels: Vec<CentrePixel> = vec![([0; 3], None, false); (w * h) as usize];
     for (t, tile) in tile_pixels.into_iter().enumerate() {
         let (tx, ty) = (t as u32 % tiles_x, t as u32 / tiles_x);
         let mut it = tile.into_iter();
@@ -200,7 +213,7 @@ pub fn render(
     if opts.antialias == Antialias::Adaptive {
         let first: Vec<CentreSample> = pixels
             .iter()
-            .map(|(_, hit)| CentreSample {
+            .map(|(_, hit, _)| CentreSample {
                 depth: hit.map(|h| h.t),
                 normal: hit.map_or([0.0; 3], |h| h.normal),
             })
@@ -212,7 +225,7 @@ pub fn render(
             .filter(|(_, &f)| f)
             .map(|(k, _)| {
                 let (i, j) = ((k % w as usize) as u32, (k / w as usize) as u32);
-                Ok((k, caster.supersample(i, j, ADAPTIVE_N)?))
+                Ok((k, caster.supersample(i, j, ADAPTIVE_N)?.0))
             })
             .collect::<Result<_, RenderError>>()?;
         supersampled = refined.len() as u64;
@@ -229,9 +242,9 @@ pub fn render(
         opts.normal,
     )?;
     let mut hits = 0;
-    for (k, (color, hit)) in pixels.iter().enumerate() {
+    for (k, (color, hit, any)) in pixels.iter().enumerate() {
         let (i, j) = ((k % w as usize) as u32, (k / w as usize) as u32);
-        hits += hit.is_some() as u64;
+        hits += *any as u64;
         let buf = hit.map(|h| (h.t as f32, h.normal.map(|c| c as f32)));
         frame.set(i, j, *color, buf)?;
     }

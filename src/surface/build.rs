@@ -14,6 +14,7 @@ use super::classify::Classification;
 use super::coefficient::quantize;
 use super::estimator::{Estimate, EstimatorSource};
 use super::model::{LocalModel, ModelFit};
+use super::occupancy::Occupancy;
 use super::{gradient, SurfaceError};
 use std::sync::OnceLock;
 
@@ -36,6 +37,8 @@ pub struct Surface {
     model_fit: ModelFit,
     /// Each band cell's local model, fitted the first time a ray or a normal needs it.
     models: Vec<OnceLock<Option<LocalModel>>>,
+    /// The band's blocks for empty-space skipping, built on first use.
+    occupancy: OnceLock<Occupancy>,
     /// Band cells whose estimator gave no answer (flat field, no edge in the window): they
     /// carry a coefficient of ±half a cube side by their class.
     pub fallback_cells: usize,
@@ -121,6 +124,7 @@ impl Surface {
             lattice,
             classification,
             models: (0..band.len()).map(|_| OnceLock::new()).collect(),
+            occupancy: OnceLock::new(),
             band,
             model_fit: ModelFit::new(&lattice),
             fallback_cells: distances.iter().filter(|d| d.is_none()).count(),
@@ -156,6 +160,14 @@ impl Surface {
         self.models[slot]
             .get_or_init(|| self.model_fit.fit(&self.band, self.band.point(slot)))
             .as_ref()
+    }
+
+    /// The coarse occupancy of the band (see `Occupancy`), built on first use.
+    pub fn occupancy(&self) -> &Occupancy {
+        self.occupancy.get_or_init(|| {
+            let points: Vec<[i64; 3]> = self.band.points().collect();
+            Occupancy::new(&points, self.lattice.kind.coset_stride() as f64)
+        })
     }
 
     /// The outward unit normal at band cell p, from its local model at its centre.

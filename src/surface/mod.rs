@@ -13,6 +13,7 @@ mod estimator;
 mod gradient;
 mod model;
 mod moments;
+mod occupancy;
 mod solve;
 
 pub use band::{BandKey, SurfaceBand};
@@ -23,3 +24,4 @@ pub use error::SurfaceError;
 pub use estimator::{Estimator, EstimatorSource};
 pub use model::{LocalModel, MODEL_RADIUS};
 pub use moments::MomentOperator;
+pub use occupancy::Occupancy;

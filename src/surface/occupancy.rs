@@ -1,0 +1,134 @@
+//! Empty-space skipping: a coarse grid of blocks over the band's bounding box, a block
+//! occupied when a band cell lies within one cube side of it. A ray crosses the empty
+//! blocks in front of the surface one block per step (a cell walk over the blocks), and the
+//! lattice tracer starts at the first occupied block: no surface can be met before it.
+//! Gaps between occupied blocks are traced through: restarting the tracer after each gap
+//! costs more than the few lattice steps it would save (measured on Marschner–Lobb).
+
+use crate::lattice::clip_ray_to_box;
+
+/// Side of a block, in cube sides.
+const BLOCK_CUBES: f64 = 4.0;
+
+#[derive(Debug, Clone)]
+pub struct Occupancy {
+    /// Lowest corner of the grid, lattice units.
+    lo: [f64; 3],
+    /// Block side, lattice units.
+    block: f64,
+    dims: [usize; 3],
+    occupied: Vec<bool>,
+}
+
+impl Occupancy {
+    /// The grid over the band's bounding box, one unit wider each side, for a lattice of
+    /// `stride` lattice units per cube side.
+    pub fn new(band: &[[i64; 3]], stride: f64) -> Self {
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for p in band {
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a] as f64 - 1.0);
+                hi[a] = hi[a].max(p[a] as f64 + 1.0);
+            }
+        }
+        if band.is_empty() {
+            (lo, hi) = ([0.0; 3], [1.0; 3]);
+        }
+        let block = BLOCK_CUBES * stride;
+        let dims = [0, 1, 2].map(|a| (((hi[a] - lo[a]) / block).ceil() as usize).max(1));
+        let mut occupied = vec![false; dims[0] * dims[1] * dims[2]];
+        let cell = |x: f64, a: usize| {
+            ((x - lo[a]) / block)
+                .floor()
+                .clamp(0.0, (dims[a] - 1) as f64) as usize
+        };
+        for p in band {
+            let (mut b0, mut b1) = ([0; 3], [0; 3]);
+            for a in 0..3 {
+                b0[a] = cell(p[a] as f64 - stride, a);
+                b1[a] = cell(p[a] as f64 + stride, a);
+            }
+            for k in b0[2]..=b1[2] {
+                for j in b0[1]..=b1[1] {
+                    for i in b0[0]..=b1[0] {
+                        occupied[(k * dims[1] + j) * dims[0] + i] = true;
+                    }
+                }
+            }
+        }
+        Occupancy {
+            lo,
+            block,
+            dims,
+            occupied,
+        }
+    }
+
+    /// The bounding box of the band, one lattice unit wider each side (lattice units).
+    pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
+        (
+            self.lo,
+            [0, 1, 2].map(|a| self.lo[a] + self.dims[a] as f64 * self.block),
+        )
+    }
+
+    /// Fraction of blocks that are occupied.
+    pub fn fill(&self) -> f64 {
+        self.occupied.iter().filter(|&&b| b).count() as f64 / self.occupied.len() as f64
+    }
+
+    /// Where the ray o + t·d (lattice units) enters the first occupied block within
+    /// [t0, t1], and how many empty blocks it crossed before; None when every block it
+    /// crosses is empty.
+    pub fn first_occupied(&self, o: [f64; 3], d: [f64; 3], t0: f64, t1: f64) -> Option<(f64, u64)> {
+        let hi = [0, 1, 2].map(|a| self.lo[a] + self.dims[a] as f64 * self.block);
+        let (ta, tb) = clip_ray_to_box(o, d, self.lo, hi, t0)?;
+        let tb = tb.min(t1);
+        if ta > tb {
+            return None;
+        }
+        // Amanatides–Woo over the blocks.
+        let x = [0, 1, 2].map(|a| o[a] + ta * d[a]);
+        let mut idx = [0i64; 3];
+        let mut step = [0i64; 3];
+        let mut t_next = [f64::INFINITY; 3];
+        let mut t_delta = [f64::INFINITY; 3];
+        for a in 0..3 {
+            let c = ((x[a] - self.lo[a]) / self.block).floor();
+            idx[a] = (c as i64).clamp(0, self.dims[a] as i64 - 1);
+            let inv = 1.0 / d[a];
+            if inv.is_finite() && d[a] != 0.0 {
+                step[a] = if d[a] > 0.0 { 1 } else { -1 };
+                let edge = self.lo[a] + (idx[a] + (d[a] > 0.0) as i64) as f64 * self.block;
+                t_next[a] = (edge - o[a]) * inv;
+                t_delta[a] = self.block * inv.abs();
+            }
+        }
+        let mut empty = 0u64;
+        let mut t = ta;
+        // At most one step per block along each axis.
+        let bound = self.dims.iter().sum::<usize>() + 3;
+        for _ in 0..bound {
+            let k =
+                (idx[2] as usize * self.dims[1] + idx[1] as usize) * self.dims[0] + idx[0] as usize;
+            if self.occupied[k] {
+                return Some((t, empty));
+            }
+            empty += 1;
+            let axis = if t_next[0] <= t_next[1] && t_next[0] <= t_next[2] {
+                0
+            } else if t_next[1] <= t_next[2] {
+                1
+            } else {
+                2
+            };
+            t = t_next[axis];
+            idx[axis] += step[axis];
+            if t >= tb || idx[axis] < 0 || idx[axis] >= self.dims[axis] as i64 {
+                return None;
+            }
+            t_next[axis] += t_delta[axis];
+        }
+        None
+    }
+}
