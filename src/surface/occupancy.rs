@@ -104,17 +104,15 @@ impl Occupancy {
                 t_delta[a] = self.block * inv.abs();
             }
         }
-        let mut empty = 0u64;
         let mut t = ta;
         // At most one step per block along each axis.
-        let bound = self.dims.iter().sum::<usize>() + 3;
-        for _ in 0..bound {
+        let bound = self.dims.iter().sum::<usize>() as u64 + 3;
+        for empty in 0..bound {
             let k =
                 (idx[2] as usize * self.dims[1] + idx[1] as usize) * self.dims[0] + idx[0] as usize;
             if self.occupied[k] {
                 return Some((t, empty));
             }
-            empty += 1;
             let axis = if t_next[0] <= t_next[1] && t_next[0] <= t_next[2] {
                 0
             } else if t_next[1] <= t_next[2] {
