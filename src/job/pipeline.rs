@@ -187,6 +187,27 @@ pub fn run(
     if !wants(OutputKind::Normal) {
         frame.normal = None;
     }
+    skipped.insert(
+        "tracing".into(),
+        format!(
+            "{} rays missed the object's bounding box and were neither traced nor shaded; \
+             {} empty blocks in front of the surface were crossed one step each",
+            rstats.missed_box, rstats.empty_blocks
+        ),
+    );
+    let unasked: Vec<&str> = [(OutputKind::Depth, "depth"), (OutputKind::Normal, "normal")]
+        .into_iter()
+        .filter(|(k, _)| !wants(*k))
+        .map(|(_, n)| n)
+        .collect();
+    if !unasked.is_empty() {
+        let why = if synthetic {
+            "not asked for: kept only to compare with the analytic truth, not written"
+        } else {
+            "not asked for: not kept"
+        };
+        skipped.insert(format!("buffers ({})", unasked.join(", ")), why.into());
+    }
     let (band_bytes, class_bytes) = surface.bytes();
     let stats = JobStats {
         timings_ms: timings,

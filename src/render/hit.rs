@@ -32,6 +32,8 @@ pub struct TraceResult {
     pub steps: u64,
     /// Empty blocks of the occupancy grid crossed without tracing.
     pub empty_blocks: u64,
+    /// The ray missed the object's bounding box: nothing was traced.
+    pub missed_box: bool,
 }
 
 /// What a trace carries along.
@@ -91,6 +93,7 @@ impl<'a> HitFinder<'a> {
             hit: None,
             steps: 0,
             empty_blocks: 0,
+            missed_box: true,
         };
         if self.surface.band().is_empty() {
             return Ok(miss);
@@ -113,7 +116,10 @@ impl<'a> HitFinder<'a> {
             hit: None,
         };
         let Some((start, empty)) = self.surface.occupancy().first_occupied(o, d, t0, t1) else {
-            return Ok(miss);
+            return Ok(TraceResult {
+                missed_box: false,
+                ..miss
+            });
         };
         let eye_inside = start <= t0;
         match self.tracer {
@@ -130,6 +136,7 @@ impl<'a> HitFinder<'a> {
             hit: state.hit,
             steps: state.steps,
             empty_blocks: empty,
+            missed_box: false,
         })
     }
 

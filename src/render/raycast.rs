@@ -43,15 +43,22 @@ pub struct RenderStats {
     pub hits: u64,
     /// Pixels that got more than one sample.
     pub supersampled: u64,
+    /// Rays that missed the object's bounding box (nothing traced, nothing shaded).
+    pub missed_box: u64,
+    /// Empty occupancy blocks crossed without tracing, over all rays.
+    pub empty_blocks: u64,
 }
 
 /// A progress sink: told the fraction done, answers whether to go on.
 pub type Progress<'a> = &'a (dyn Fn(f64) -> bool + Sync);
 
+#[derive(Default)]
 struct Counters {
     rays: AtomicU64,
     steps: AtomicU64,
     steps_max: AtomicU64,
+    missed_box: AtomicU64,
+    empty_blocks: AtomicU64,
 }
 
 struct Caster<'a> {
@@ -71,6 +78,10 @@ impl Caster<'_> {
         self.counters
             .steps_max
             .fetch_max(r.steps, Ordering::Relaxed);
+        let c = &self.counters;
+        c.missed_box
+            .fetch_add(r.missed_box as u64, Ordering::Relaxed);
+        c.empty_blocks.fetch_add(r.empty_blocks, Ordering::Relaxed);
         Ok(r.hit)
     }
 
@@ -139,11 +150,7 @@ pub fn render(
         camera,
         opts,
         shadow_offset: surface.lattice().spacing(),
-        counters: Counters {
-            rays: AtomicU64::new(0),
-            steps: AtomicU64::new(0),
-            steps_max: AtomicU64::new(0),
-        },
+        counters: Counters::default(),
     };
     let grid = match opts.antialias {
         Antialias::Grid(n) => n.max(1),
@@ -255,6 +262,8 @@ pub fn render(
         steps_max: c.steps_max.load(Ordering::Relaxed),
         hits,
         supersampled,
+        missed_box: c.missed_box.load(Ordering::Relaxed),
+        empty_blocks: c.empty_blocks.load(Ordering::Relaxed),
     };
     Ok((frame, stats))
 }
