@@ -1,0 +1,167 @@
+//! Antialiasing, shadows, what a scene skips, and file input through the whole pipeline.
+
+use latticeray::job::{load_volume, run, JobOutput, Scene};
+use serde_json::{json, Value};
+
+fn render(scene: &Value) -> JobOutput {
+    let scene = Scene::from_json(&scene.to_string()).unwrap();
+    let input = load_volume(&scene.volume).unwrap();
+    run(&scene, &input, &|_| true).unwrap()
+}
+
+fn torus(extra: Value) -> Value {
+    let mut s = json!({
+        "volume": {"synthetic": {"kind": "torus", "size": [48, 48, 48], "major_radius": 14, "minor_radius": 6}},
+        "camera": {"eye": [80, -60, 70], "target": [23.5, 23.5, 23.5], "fov_deg": 35},
+        "image": {"width": 96, "height": 96},
+        "lights": [{"direction": [0.3, 0.2, 1.0]}]
+    });
+    for (k, v) in extra.as_object().unwrap() {
+        s[k] = v.clone();
+    }
+    s
+}
+
+fn luminance(c: [u8; 3]) -> u32 {
+    c.iter().map(|&v| v as u32).sum()
+}
+
+#[test]
+fn adaptive_antialiasing_supersamples_only_edges() {
+    let plain = render(&torus(json!({})));
+    let adaptive = render(&torus(
+        json!({"image": {"width": 96, "height": 96, "antialias": "adaptive"}}),
+    ));
+    let full = render(&torus(
+        json!({"image": {"width": 96, "height": 96, "antialias": 4}}),
+    ));
+    let n = 96 * 96;
+    let changed = (0..n)
+        .filter(|&k| plain.frame.color[k] != adaptive.frame.color[k])
+        .count();
+    assert!(changed > 50 && changed < n / 4, "{changed} pixels changed");
+    // Pixels the adaptive pass left alone are the plain render's.
+    let edges = (0..n)
+        .filter(|&k| full.frame.color[k] != plain.frame.color[k])
+        .count();
+    assert!(edges > changed / 2);
+    // More rays than one per pixel, far fewer than 16.
+    assert!(adaptive.stats.rays > plain.stats.rays);
+    assert!(adaptive.stats.rays < full.stats.rays / 3);
+}
+
+#[test]
+fn shadows_only_darken_and_a_convex_object_casts_none_on_itself() {
+    // A low light: the near side of the ring shadows the far side.
+    let low = json!([{"direction": [1.0, 0.3, 0.2]}]);
+    let lit = render(&torus(json!({"lights": low})));
+    let shadowed = render(&torus(json!({"lights": low, "shadows": true})));
+    let mut darker = 0;
+    for (a, b) in lit.frame.color.iter().zip(&shadowed.frame.color) {
+        assert!(luminance(*b) <= luminance(*a));
+        darker += (luminance(*b) < luminance(*a)) as usize;
+    }
+    assert!(
+        darker > 20,
+        "the torus should shadow its inner ring: {darker}"
+    );
+    let sphere = |shadows: bool| {
+        render(&json!({
+            "volume": {"synthetic": {"kind": "sphere", "size": [40, 40, 40], "radius": 12}},
+            "camera": {"eye": [80, -60, 50], "target": [19.5, 19.5, 19.5]},
+            "image": {"width": 64, "height": 64},
+            "lights": [{"direction": [1, -0.5, 0.8]}],
+            "shadows": shadows
+        }))
+    };
+    // No shadow acne: a sphere lit from any side does not shadow itself.
+    assert_eq!(sphere(false).frame.color, sphere(true).frame.color);
+}
+
+#[test]
+fn stats_say_what_was_skipped() {
+    let out = render(&torus(json!({"outputs": ["color"]})));
+    let skipped = &out.stats.skipped;
+    assert!(skipped["resample"].contains("synthetic"));
+    assert!(skipped.keys().any(|k| k.starts_with("buffers")));
+    assert!(skipped["tracing"].contains("missed"));
+    assert!(out.frame.depth.is_none() && out.frame.normal.is_none());
+    assert!(out.stats.errors.is_some());
+    let json = serde_json::to_value(&out.stats).unwrap();
+    for key in [
+        "timings_ms",
+        "cached",
+        "skipped",
+        "samples",
+        "surface_cells",
+        "rays",
+        "steps_per_ray",
+        "hits",
+        "errors",
+    ] {
+        assert!(json.get(key).is_some(), "stats lack {key}");
+    }
+    for key in ["load", "resample", "surface", "render", "total"] {
+        assert!(json["timings_ms"].get(key).is_some(), "timings lack {key}");
+    }
+    for key in [
+        "silhouette_mismatch",
+        "normal_mean_deg",
+        "normal_p95_deg",
+        "depth_p95",
+    ] {
+        assert!(json["errors"].get(key).is_some(), "errors lack {key}");
+    }
+}
+
+/// A raw u8 sphere file, rendered from disk: resampled with the B-spline onto BCC, or
+/// taken as it is on CC at density 1.
+#[test]
+fn raw_files_are_resampled_or_used_as_they_are() {
+    let dir = std::env::temp_dir().join(format!("latticeray-raw-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("sphere.raw");
+    let n = 40usize;
+    let mut bytes = Vec::with_capacity(n * n * n);
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                let r = [i, j, k].map(|c| c as f64 - 19.5);
+                let d = 12.0 - (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+                bytes.push((255.0 * (0.5 + 0.5 * d.tanh())).round() as u8);
+            }
+        }
+    }
+    std::fs::write(&path, &bytes).unwrap();
+    for (kind, resampled) in [("bcc", true), ("cc", false)] {
+        let out = render(&json!({
+            "volume": {"file": {"path": path, "dims": [40, 40, 40], "dtype": "u8"}},
+            "lattice": {"kind": kind, "density": 1},
+            "iso": 127.5,
+            "camera": {"eye": [80, -60, 50], "target": [19.5, 19.5, 19.5]},
+            "image": {"width": 64, "height": 64},
+            "outputs": ["color", "depth"]
+        }));
+        assert_eq!(
+            out.stats.skipped.contains_key("resample"),
+            !resampled,
+            "{kind}"
+        );
+        assert!(out.stats.errors.is_none());
+        let depth = out.frame.depth.unwrap();
+        // The centre pixel sees the sphere's near side: |eye − centre| − 12.
+        let centre = depth[32 * 64 + 32] as f64;
+        let eye_dist =
+            ((80.0f64 - 19.5).powi(2) + (60.0f64 + 19.5).powi(2) + (50.0f64 - 19.5).powi(2)).sqrt();
+        assert!((centre - (eye_dist - 12.0)).abs() < 0.2, "{kind}: {centre}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn cancelling_stops_the_job() {
+    let scene = Scene::from_json(&torus(json!({})).to_string()).unwrap();
+    let input = load_volume(&scene.volume).unwrap();
+    let err = run(&scene, &input, &|f| f < 0.5).unwrap_err();
+    assert!(matches!(err, latticeray::job::JobError::Cancelled), "{err}");
+}
