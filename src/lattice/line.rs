@@ -18,23 +18,48 @@ struct ConeDda<K> {
 }
 
 impl<K: Copy + PartialOrd + std::ops::Add<Output = K>> ConeDda<K> {
-    /// The axis of the smallest key (ties to the lower index) and that key. Written as
-    /// selects rather than branches: the winner is unpredictable, a mispredicted branch per
-    /// step would cost more than the rest of the step.
+    /// Picks the axis of the smallest key (ties to the lower index), moves that key on by
+    /// its increment, and returns the axis and the key it had. Written with selects and
+    /// constant indices only: the winner is unpredictable (a branch would mispredict about
+    /// every other step), and constant indices let the keys live in registers.
     #[inline(always)]
-    fn min(&self) -> (usize, K) {
-        let k = &self.keys;
-        let b01 = k[1] < k[0];
-        let m01 = if b01 { k[1] } else { k[0] };
-        let b2 = k[2] < m01;
-        let x = if b2 { 2 } else { b01 as usize };
-        (x, if b2 { k[2] } else { m01 })
+    fn step(&mut self) -> (usize, K) {
+        let [k0, k1, k2] = self.keys;
+        let b01 = k1 < k0;
+        let m01 = if b01 { k1 } else { k0 };
+        let b2 = k2 < m01;
+        let key = if b2 { k2 } else { m01 };
+        let (is0, is1) = (!b01 & !b2, b01 & !b2);
+        self.keys = [
+            if is0 { k0 + self.incs[0] } else { k0 },
+            if is1 { k1 + self.incs[1] } else { k1 },
+            if b2 { k2 + self.incs[2] } else { k2 },
+        ];
+        (if b2 { 2 } else { b01 as usize }, key)
     }
 
-    /// Moves key `x` on to its next step.
+    /// The smallest key, without stepping.
     #[inline(always)]
-    fn advance(&mut self, x: usize, key: K) {
-        self.keys[x] = key + self.incs[x];
+    fn min_key(&self) -> K {
+        let [k0, k1, k2] = self.keys;
+        let m01 = if k1 < k0 { k1 } else { k0 };
+        if k2 < m01 {
+            k2
+        } else {
+            m01
+        }
+    }
+}
+
+/// The step vector of axis x, chosen with selects (see `ConeDda::step`).
+#[inline(always)]
+fn pick(steps: &[[i64; 3]; 3], x: usize) -> [i64; 3] {
+    let (a, b, c) = (steps[0], steps[1], steps[2]);
+    let s01 = if x == 1 { b } else { a };
+    if x == 2 {
+        c
+    } else {
+        s01
     }
 }
 
@@ -183,7 +208,7 @@ impl DiscreteLine {
 impl Iterator for DiscreteLine {
     type Item = TracePoint;
 
-    #[inline]
+    #[inline(always)]
     fn next(&mut self) -> Option<TracePoint> {
         if !self.started {
             self.started = true;
@@ -192,12 +217,12 @@ impl Iterator for DiscreteLine {
                 t: self.t0,
             });
         }
-        let (x, key) = self.dda.min();
-        if key >= self.t_end || self.steps >= self.max_steps {
+        // One branch for both ends: the interval and the hard step bound.
+        if (self.dda.min_key() >= self.t_end) | (self.steps >= self.max_steps) {
             return None;
         }
-        self.dda.advance(x, key);
-        let s = self.cone.steps[x];
+        let (x, key) = self.dda.step();
+        let s = pick(&self.cone.steps, x);
         self.point = [
             self.point[0] + s[0],
             self.point[1] + s[1],
@@ -282,8 +307,7 @@ impl Iterator for SegmentLine {
         if self.remaining == [0, 0, 0] {
             return None;
         }
-        let (x, key) = self.dda.min();
-        self.dda.advance(x, key);
+        let (x, key) = self.dda.step();
         self.remaining[x] -= 1;
         if self.remaining[x] == 0 {
             // Done along X: its key must never win again.
