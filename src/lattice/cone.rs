@@ -37,11 +37,23 @@ fn add(a: [i64; 3], b: [i64; 3]) -> [i64; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
-/// Axes sorted by decreasing |d|, ties by axis index: one fixed rule.
+/// Axes sorted by decreasing |d|, ties by axis index: one fixed rule. (A three-element
+/// sorting network: this runs once per ray.)
 fn sorted_axes(d: [f64; 3]) -> [usize; 3] {
-    let mut axes = [0, 1, 2];
-    axes.sort_by(|&i, &j| d[j].abs().total_cmp(&d[i].abs()).then(i.cmp(&j)));
-    axes
+    let m = d.map(f64::abs);
+    // "i before j": larger magnitude first, the lower axis on ties.
+    let before = |i: usize, j: usize| m[i] > m[j] || (m[i] == m[j] && i < j);
+    let mut a = [0, 1, 2];
+    if before(a[1], a[0]) {
+        a.swap(0, 1);
+    }
+    if before(a[2], a[1]) {
+        a.swap(1, 2);
+    }
+    if before(a[1], a[0]) {
+        a.swap(0, 1);
+    }
+    a
 }
 
 /// The cone holding direction `d` (finite, not zero; any scale) and its coefficients.

@@ -12,7 +12,7 @@ use crate::lattice::Lattice;
 
 use super::band::SurfaceBand;
 use super::coefficient::{dequantize, is_saturated};
-use super::solve::solve;
+use super::solve::solve_spd;
 
 /// Band cells within this many cube sides take part in a cell's fit.
 pub const MODEL_RADIUS: f64 = 2.1;
@@ -63,7 +63,19 @@ impl LocalModel {
 /// The neighbourhood used by every fit: lattice offsets and their positions in cube sides.
 #[derive(Debug, Clone)]
 pub struct ModelFit {
-    taps: Vec<([i64; 3], [f64; 3], f64)>,
+    taps: Vec<Tap>,
+}
+
+/// Entries of the upper triangle of the 10×10 normal matrix.
+const PACKED: usize = 55;
+
+/// One neighbour of the fit, with its weighted monomials and their outer product
+/// precomputed: a band cell then adds 55 + 10 numbers to the normal equations.
+#[derive(Debug, Clone)]
+struct Tap {
+    offset: [i64; 3],
+    weighted: [f64; 10],
+    outer: [f64; PACKED],
 }
 
 fn monomials(w: [f64; 3]) -> [f64; 10] {
@@ -95,7 +107,20 @@ impl ModelFit {
                     if lattice.kind.contains(off) && r <= MODEL_RADIUS {
                         // Nearer cells count more: they describe the surface at this cell.
                         let weight = (1.0 - (r / MODEL_RADIUS).powi(2)).powi(2) + 0.05;
-                        taps.push((off, w, weight));
+                        let row = monomials(w);
+                        let mut outer = [0.0; PACKED];
+                        let mut k = 0;
+                        for a in 0..10 {
+                            for b in a..10 {
+                                outer[k] = weight * row[a] * row[b];
+                                k += 1;
+                            }
+                        }
+                        taps.push(Tap {
+                            offset: off,
+                            weighted: row.map(|m| m * weight),
+                            outer,
+                        });
                     }
                 }
             }
@@ -108,10 +133,11 @@ impl ModelFit {
     // Matrix code: row and column indices say more than iterator chains.
     #[allow(clippy::needless_range_loop)]
     pub fn fit(&self, band: &SurfaceBand, p: [i64; 3]) -> Option<LocalModel> {
-        let mut ata = [[0.0f64; 10]; 10];
+        let mut packed = [0.0f64; PACKED];
         let mut atb = [0.0f64; 10];
         let mut count = 0;
-        for (off, w, weight) in &self.taps {
+        for tap in &self.taps {
+            let off = tap.offset;
             let q = [p[0] + off[0], p[1] + off[1], p[2] + off[2]];
             let Some(c) = band.coefficient(q) else {
                 continue;
@@ -119,20 +145,22 @@ impl ModelFit {
             if is_saturated(c) {
                 continue;
             }
-            let row = monomials(*w);
             let c = dequantize(c);
-            for a in 0..10 {
-                let ra = row[a] * weight;
-                for b in a..10 {
-                    ata[a][b] += ra * row[b];
-                }
-                atb[a] += ra * c;
+            for (acc, v) in packed.iter_mut().zip(&tap.outer) {
+                *acc += v;
+            }
+            for (acc, v) in atb.iter_mut().zip(&tap.weighted) {
+                *acc += v * c;
             }
             count += 1;
         }
+        let mut ata = [[0.0f64; 10]; 10];
+        let mut k = 0;
         for a in 0..10 {
-            for b in 0..a {
-                ata[a][b] = ata[b][a];
+            for b in a..10 {
+                ata[a][b] = packed[k];
+                ata[b][a] = packed[k];
+                k += 1;
             }
         }
         // A thin band (two layers of cells, as on CC) leaves the curvature across the
@@ -144,7 +172,7 @@ impl ModelFit {
         }
         // More cells than unknowns for a quadratic (the ridge keeps it posed); else a plane.
         if count >= 12 {
-            if let Some(x) = solve::<10>(ata, atb) {
+            if let Some(x) = solve_spd::<10>(ata, atb) {
                 return Some(LocalModel {
                     coeffs: x.map(|v| v as f32),
                 });
@@ -159,7 +187,7 @@ impl ModelFit {
             b4[a] = atb[a];
             a4[a][..4].copy_from_slice(&ata[a][..4]);
         }
-        let x = solve::<4>(a4, b4)?;
+        let x = solve_spd::<4>(a4, b4)?;
         let mut coeffs = [0.0f32; 10];
         for (c, v) in coeffs.iter_mut().zip(x) {
             *c = v as f32;
