@@ -129,15 +129,31 @@ impl BSpline {
     }
 
     /// Value and gradient (world units: d/dx of the world coordinate) at world position `w`.
+    /// One pass over the 4×4×4 coefficients: each row of four is read once and feeds the
+    /// value and all three derivatives (the surface's gradient estimator calls this a few
+    /// times per band cell).
     pub fn value_and_gradient(&self, w: [f64; 3]) -> (f64, [f64; 3]) {
         let t = self.taps(w);
-        let value = self.sum(&t, t[0].w, t[1].w, t[2].w);
-        let gradient = [
-            self.sum(&t, t[0].dw, t[1].w, t[2].w),
-            self.sum(&t, t[0].w, t[1].dw, t[2].w),
-            self.sum(&t, t[0].w, t[1].w, t[2].dw),
-        ];
-        (value, gradient)
+        let [nx, ny, _] = self.dims;
+        let (mut v, mut gx, mut gy, mut gz) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for q in 0..4 {
+            let (kz, wz, dz) = (t[2].index[q], t[2].w[q] as f64, t[2].dw[q] as f64);
+            for r in 0..4 {
+                let (ky, wy, dy) = (t[1].index[r], t[1].w[r] as f64, t[1].dw[r] as f64);
+                let row = &self.coefficients[(kz * ny + ky) * nx..];
+                let (mut line, mut dline) = (0.0f64, 0.0f64);
+                for s in 0..4 {
+                    let c = row[t[0].index[s]] as f64;
+                    line += t[0].w[s] as f64 * c;
+                    dline += t[0].dw[s] as f64 * c;
+                }
+                v += wz * wy * line;
+                gx += wz * wy * dline;
+                gy += wz * dy * line;
+                gz += dz * wy * line;
+            }
+        }
+        (v, [gx, gy, gz])
     }
 }
 
