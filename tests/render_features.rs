@@ -165,3 +165,42 @@ fn cancelling_stops_the_job() {
     let err = run(&scene, &input, &|f| f < 0.5).unwrap_err();
     assert!(matches!(err, latticeray::job::JobError::Cancelled), "{err}");
 }
+
+/// A volume given already on BCC (the interleaved lattice-file layout) renders as it is:
+/// no resampling, and the moment operator since there is no continuous field.
+#[test]
+fn lattice_files_render_without_resampling() {
+    use latticeray::lattice::LatticeKind;
+    use latticeray::volume::ingest::layout_for;
+    let dir = std::env::temp_dir().join(format!("latticeray-bcc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("sphere.bcc.raw");
+    let n = 24usize;
+    // Cube side 1.5: the lattice covers [0, 1.5·(n − ½)] per axis; unit a/2 = 0.75.
+    let layout = layout_for(LatticeKind::Bcc, [n; 3]).unwrap();
+    let bytes: Vec<u8> = (0..layout.len())
+        .flat_map(|i| {
+            let x = layout.point(i).map(|c| c as f64 * 0.75);
+            let r = [0, 1, 2].map(|a| x[a] - 17.0);
+            let d = 10.0 - (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+            ((0.5 + 0.5 * d.tanh()) as f32).to_le_bytes()
+        })
+        .collect();
+    std::fs::write(&path, &bytes).unwrap();
+    let out = render(&json!({
+        "volume": {"file": {"path": path, "dims": [n, n, n], "dtype": "f32", "spacing": [1.5, 1.5, 1.5], "lattice": "bcc"}},
+        "camera": {"eye": [70, -50, 45], "target": [17, 17, 17]},
+        "image": {"width": 48, "height": 48},
+        "outputs": ["color", "depth"]
+    }));
+    assert!(out.stats.skipped["resample"].contains("already"));
+    assert!(out.stats.skipped["gradient"].contains("moments"));
+    let centre = out.frame.depth.unwrap()[24 * 48 + 24] as f64;
+    let eye_dist = ((70.0f64 - 17.0).powi(2) + 67.0f64.powi(2) + 28.0f64.powi(2)).sqrt();
+    assert!(
+        (centre - (eye_dist - 10.0)).abs() < 0.3,
+        "{centre} vs {}",
+        eye_dist - 10.0
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -118,6 +118,7 @@ fn every_field_parses() {
             dtype: Some(DType::U16),
             endian: Some(Endian::Big),
             spacing: Some([1.0, 1.0, 2.5]),
+            lattice: None,
         })
     );
     assert_eq!(s.surface.estimator, Estimator::Moments);

@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use crate::volume::ingest::{load_path, RawSpec};
+use crate::volume::ingest::{load_path, read_lattice_raw, RawSpec};
 use crate::volume::synthetic::SyntheticSpec;
 use crate::volume::{CubicVolume, LatticeVolume};
 
@@ -61,13 +61,36 @@ pub fn load_volume(spec: &VolumeSpec) -> Result<VolumeInput, JobError> {
         VolumeSpec::Synthetic(v) => Ok(VolumeInput::Synthetic(SyntheticSpec::from_json(
             &v.to_string(),
         )?)),
-        VolumeSpec::File(f) => {
-            let raw = raw_spec(f);
-            Ok(VolumeInput::Cubic(Arc::new(load_path(
+        VolumeSpec::File(f) => match (f.lattice, raw_spec(f)) {
+            (Some(kind), Some(raw)) => {
+                if raw.spacing.iter().any(|&s| s != raw.spacing[0]) {
+                    return Err(JobError::Unsupported(format!(
+                        "a lattice file has one cube side: spacing must be equal on all axes, got {:?}",
+                        raw.spacing
+                    )));
+                }
+                let file = std::fs::File::open(&f.path).map_err(|e| {
+                    JobError::Unsupported(format!("cannot open {}: {e}", f.path.display()))
+                })?;
+                let reader = std::io::BufReader::new(file);
+                let v = read_lattice_raw(
+                    reader,
+                    kind,
+                    raw.dims,
+                    raw.dtype,
+                    raw.endian,
+                    raw.spacing[0],
+                )?;
+                Ok(VolumeInput::Lattice(Arc::new(v)))
+            }
+            (Some(_), None) => Err(JobError::Unsupported(
+                "a lattice file needs \"dims\" (per coset) and \"dtype\"".into(),
+            )),
+            (None, raw) => Ok(VolumeInput::Cubic(Arc::new(load_path(
                 &f.path,
                 raw.as_ref(),
-            )?)))
-        }
+            )?))),
+        },
         VolumeSpec::Id(id) => Err(JobError::Unsupported(format!(
             "volume id '{id}' names a volume stored by the server: use it over HTTP, or give \
              {{\"file\": {{\"path\": …}}}} or {{\"synthetic\": {{…}}}} on the command line"

@@ -115,6 +115,11 @@ pub struct FileVolume {
     pub endian: Option<Endian>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spacing: Option<[f64; 3]>,
+    /// A raw file already sampled on this lattice, in the interleaved layout of
+    /// `volume::ingest::lattice_raw` (`dims` per coset, `spacing` the cube side, equal on
+    /// all axes). An extension of the contract's file volume.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lattice: Option<LatticeKind>,
 }
 
 const VOLUME_KEYS: &[&str] = &["synthetic", "file"];
