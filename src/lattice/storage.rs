@@ -121,6 +121,24 @@ impl LatticeLayout {
         ]
     }
 
+    /// For the points of coset `c`, where each face neighbour p + n lies: its coset and
+    /// the offset of its sub-grid coordinates (exact: p + n − first' is a multiple of the
+    /// stride). A scan over a coset's rows then finds neighbours with additions only.
+    pub fn face_neighbour_steps(&self, c: usize) -> Vec<(usize, [i64; 3])> {
+        let kind = self.kind;
+        let stride = kind.coset_stride();
+        let first = self.cosets[c].first;
+        kind.faces()
+            .iter()
+            .map(|n| {
+                let q = [first[0] + n[0], first[1] + n[1], first[2] + n[2]];
+                let c2 = kind.coset_of(q);
+                let f2 = self.cosets[c2].first;
+                (c2, [0, 1, 2].map(|a| (q[a] - f2[a]).div_euclid(stride)))
+            })
+            .collect()
+    }
+
     /// Storage index of the face neighbour p + n of the point at `index`, if it is held.
     pub fn neighbour_index(&self, p: [i64; 3], face: usize) -> Option<usize> {
         let n = self.kind.faces()[face];

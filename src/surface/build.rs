@@ -230,29 +230,71 @@ impl CellEstimator<'_> {
 }
 
 /// Every band cell, sorted: object samples with a non-object face neighbour, and those
-/// neighbours (which may lie just outside the box).
+/// neighbours (which may lie just outside the box). Scans each coset row by row, finding
+/// neighbours by offsets within the cosets' grids (see `face_neighbour_steps`): most
+/// samples are interior, and this keeps their 6 to 14 tests to a load and a compare each.
 fn band_keys(classification: &Classification) -> Vec<BandKey> {
     let grid = classification.grid();
     let layout = grid.layout();
+    let flags = grid.data();
     let faces = layout.kind().faces();
-    let mut keys: Vec<BandKey> = grid
-        .data()
-        .par_iter()
-        .enumerate()
-        .with_min_len(1 << 12)
-        .filter(|(_, &obj)| obj)
-        .fold(Vec::new, |mut acc, (i, _)| {
-            let p = layout.point(i);
-            let mut on_surface = false;
-            for n in faces {
-                let q = [p[0] + n[0], p[1] + n[1], p[2] + n[2]];
-                if !classification.is_object(q) {
-                    acc.push(pack(q));
-                    on_surface = true;
-                }
+    let stride = layout.kind().coset_stride();
+    let cosets = layout.cosets();
+    let mut rows = Vec::new();
+    for (c, coset) in cosets.iter().enumerate() {
+        for k in 0..coset.dims[2] {
+            for j in 0..coset.dims[1] {
+                rows.push((c, j, k));
             }
-            if on_surface {
-                acc.push(pack(p));
+        }
+    }
+    let steps: Vec<Vec<(usize, [i64; 3])>> = (0..cosets.len())
+        .map(|c| layout.face_neighbour_steps(c))
+        .collect();
+    let mut keys: Vec<BandKey> = rows
+        .par_iter()
+        .with_min_len(16)
+        .fold(Vec::new, |mut acc, &(c, j, k)| {
+            let coset = &cosets[c];
+            let row = coset.base + (k * coset.dims[1] + j) * coset.dims[0];
+            // The neighbour rows, or None where a neighbour row lies outside the box.
+            let neighbour_rows: Vec<Option<(usize, i64, usize)>> = steps[c]
+                .iter()
+                .map(|&(c2, d)| {
+                    let n2 = &cosets[c2];
+                    let (j2, k2) = (j as i64 + d[1], k as i64 + d[2]);
+                    let inside = (0..n2.dims[1] as i64).contains(&j2)
+                        && (0..n2.dims[2] as i64).contains(&k2);
+                    inside.then(|| {
+                        (
+                            n2.base + (k2 as usize * n2.dims[1] + j2 as usize) * n2.dims[0],
+                            d[0],
+                            n2.dims[0],
+                        )
+                    })
+                })
+                .collect();
+            for i in 0..coset.dims[0] {
+                if !flags[row + i] {
+                    continue;
+                }
+                let mut on_surface = false;
+                for (f, nr) in neighbour_rows.iter().enumerate() {
+                    let neighbour_object = nr.is_some_and(|(start, dx, len)| {
+                        let i2 = i as i64 + dx;
+                        (0..len as i64).contains(&i2) && flags[start + i2 as usize]
+                    });
+                    if !neighbour_object {
+                        let p = [0, 1, 2].map(|a| coset.first[a] + stride * [i, j, k][a] as i64);
+                        let n = faces[f];
+                        acc.push(pack([p[0] + n[0], p[1] + n[1], p[2] + n[2]]));
+                        on_surface = true;
+                    }
+                }
+                if on_surface {
+                    let p = [0, 1, 2].map(|a| coset.first[a] + stride * [i, j, k][a] as i64);
+                    acc.push(pack(p));
+                }
             }
             acc
         })
