@@ -71,11 +71,7 @@ pub struct DiscreteLine {
     cone: Cone,
     dda: ConeDda<f64>,
     point: [i64; 3],
-    /// Line parameter (t − t0)·scale at which the trace ends.
-    t_end: f64,
-    t0: f64,
-    /// Ray parameter per line parameter (1 / max |dir_i|).
-    t_per_line: f64,
+    span: RaySpan,
     steps: u64,
     max_steps: u64,
     started: bool,
@@ -100,10 +96,26 @@ pub(crate) struct RayStart {
     pub p0: [i64; 3],
     /// The direction scaled to max |d_i| = 1.
     pub dir: [f64; 3],
-    /// max |dir_i| of the caller's direction.
-    pub scale: f64,
-    /// Length of [t0, t1] in units of the scaled direction.
-    pub length: f64,
+    pub span: RaySpan,
+}
+
+/// The interval of a ray a tracer covers, in the tracer's "line parameter" (the ray
+/// parameter from t0 in units of the scaled direction), and the way back to the caller's t.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RaySpan {
+    pub t0: f64,
+    /// Line parameter at which the trace ends.
+    pub end: f64,
+    /// Ray parameter per line parameter (1 / max |dir_i|).
+    pub per_line: f64,
+}
+
+impl RaySpan {
+    /// The caller's ray parameter at line parameter `line_t` (clamped to the start).
+    #[inline(always)]
+    pub fn ray_t(&self, line_t: f64) -> f64 {
+        self.t0 + line_t.max(0.0) * self.per_line
+    }
 }
 
 /// Validates a ray and finds where its trace starts.
@@ -135,8 +147,11 @@ pub(crate) fn ray_start(
         x0,
         p0,
         dir: d,
-        scale: m,
-        length,
+        span: RaySpan {
+            t0,
+            end: length,
+            per_line: 1.0 / m,
+        },
     })
 }
 
@@ -155,8 +170,7 @@ impl DiscreteLine {
             x0,
             p0,
             dir: d,
-            scale: m,
-            length: t_end,
+            span,
         } = ray_start(kind, origin, dir, t0, t1)?;
         let dec = decompose(kind, d);
         let off = [
@@ -176,14 +190,12 @@ impl DiscreteLine {
         }
         // Steps along X by line parameter T number at most T·n_X + o_X + 3/2; |o_X| < 2.
         let sum: f64 = dec.coeffs.iter().sum();
-        let max_steps = (t_end * sum).ceil() as u64 + 12;
+        let max_steps = (span.end * sum).ceil() as u64 + 12;
         Ok(DiscreteLine {
             cone: dec.cone,
             dda: ConeDda { keys, incs },
             point: p0,
-            t_end,
-            t0,
-            t_per_line: 1.0 / m,
+            span,
             steps: 0,
             max_steps,
             started: false,
@@ -214,11 +226,11 @@ impl Iterator for DiscreteLine {
             self.started = true;
             return Some(TracePoint {
                 point: self.point,
-                t: self.t0,
+                t: self.span.t0,
             });
         }
         // One branch for both ends: the interval and the hard step bound.
-        if (self.dda.min_key() >= self.t_end) | (self.steps >= self.max_steps) {
+        if (self.dda.min_key() >= self.span.end) | (self.steps >= self.max_steps) {
             return None;
         }
         let (x, key) = self.dda.step();
@@ -231,7 +243,7 @@ impl Iterator for DiscreteLine {
         self.steps += 1;
         Some(TracePoint {
             point: self.point,
-            t: self.t0 + key.max(0.0) * self.t_per_line,
+            t: self.span.ray_t(key),
         })
     }
 }

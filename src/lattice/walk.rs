@@ -4,7 +4,7 @@
 //! so they are picked once per ray; each step moves to a face neighbour with n·d > 0, so
 //! p·d grows strictly and no cell repeats.
 
-use super::line::{ray_start, RayStart};
+use super::line::{ray_start, RaySpan, RayStart};
 use super::{dot_i, dot_if, LatticeError, LatticeKind, TracePoint};
 
 /// At most 7 faces of a BCC cell face forwards (6 for FCC, 3 for CC).
@@ -24,9 +24,7 @@ pub struct CellWalk {
     dots: [[f64; MAX_FORWARD]; MAX_FORWARD],
     count: usize,
     point: [i64; 3],
-    t_end: f64,
-    t0: f64,
-    t_per_line: f64,
+    span: RaySpan,
     steps: u64,
     max_steps: u64,
     started: bool,
@@ -45,8 +43,7 @@ impl CellWalk {
             x0,
             p0,
             dir: d,
-            scale: m,
-            length: t_end,
+            span,
         } = ray_start(kind, origin, dir, t0, t1)?;
         let o = [
             x0[0] - p0[0] as f64,
@@ -61,9 +58,7 @@ impl CellWalk {
             dots: [[0.0; MAX_FORWARD]; MAX_FORWARD],
             count: 0,
             point: p0,
-            t_end,
-            t0,
-            t_per_line: 1.0 / m,
+            span,
             steps: 0,
             max_steps: 8,
             started: false,
@@ -77,7 +72,7 @@ impl CellWalk {
                 w.offset[i] = dot_i(n, n) as f64 / 2.0 - dot_if(n, o);
                 // Face planes of one family are `spacing` apart in x·n: the walk crosses
                 // at most |Δ·n|/spacing + 1 of them.
-                w.max_steps += (t_end * nd / kind.face_plane_spacing(n)).ceil() as u64 + 2;
+                w.max_steps += (span.end * nd / kind.face_plane_spacing(n)).ceil() as u64 + 2;
                 w.count += 1;
             }
         }
@@ -107,7 +102,7 @@ impl Iterator for CellWalk {
             self.started = true;
             return Some(TracePoint {
                 point: self.point,
-                t: self.t0,
+                t: self.span.t0,
             });
         }
         if self.steps >= self.max_steps {
@@ -123,7 +118,7 @@ impl Iterator for CellWalk {
             }
         }
         // A face reached exactly at the end leads to a cell that only touches the end point.
-        if best_t >= self.t_end {
+        if best_t >= self.span.end {
             return None;
         }
         let row = &self.dots[best][..self.count];
@@ -139,7 +134,7 @@ impl Iterator for CellWalk {
         self.steps += 1;
         Some(TracePoint {
             point: self.point,
-            t: self.t0 + best_t.max(0.0) * self.t_per_line,
+            t: self.span.ray_t(best_t),
         })
     }
 }
