@@ -6,5 +6,6 @@
 pub mod job;
 pub mod lattice;
 pub mod render;
+pub mod server;
 pub mod surface;
 pub mod volume;

@@ -48,6 +48,16 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Run the HTTP service (CONTRACT.md "HTTP"); LATTICERAY_TOKEN, when set, is the
+    /// bearer token every endpoint but /healthz asks for.
+    Serve(latticeray::server::ServeArgs),
+    /// Print the service's OpenAPI 3.1 document (committed as api/openapi.json).
+    Openapi,
+    /// GET /healthz of a running service; exits non-zero unless it answers 200.
+    Healthcheck {
+        #[arg(long, default_value = "127.0.0.1:8080")]
+        addr: std::net::SocketAddr,
+    },
 }
 
 fn parse_point(s: &str) -> Result<[f64; 3], String> {
@@ -140,6 +150,12 @@ fn main() -> ExitCode {
             walk,
         } => trace(lattice, from, to, spacing, walk),
         Command::Render { scene, out } => render(&scene, &out),
+        Command::Serve(args) => latticeray::server::serve(&args).map_err(|e| e.to_string()),
+        Command::Openapi => {
+            print!("{}", latticeray::server::openapi_json());
+            Ok(())
+        }
+        Command::Healthcheck { addr } => latticeray::server::healthcheck(addr),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -12,7 +12,7 @@ use crate::render::{Camera, Frame, Lights};
 use crate::surface::{Estimator, EstimatorSource, MomentOperator, Surface, SurfaceParams};
 use crate::volume::bspline::BSpline;
 use crate::volume::resample::resample;
-use crate::volume::synthetic::sample_on_lattice;
+use crate::volume::synthetic::{sample_on_lattice, SyntheticSpec};
 use crate::volume::{AnalyticScalarField, LatticeVolume};
 
 use super::input::VolumeInput;
@@ -139,11 +139,57 @@ pub fn run(
     timings.surface = ms(t);
     check(0.4)?;
 
+    let synthetic = match input {
+        VolumeInput::Synthetic(spec) => Some(spec),
+        _ => None,
+    };
+    let prepared = Prepared {
+        synthetic,
+        samples: volume.grid.layout().len(),
+        surface: &surface,
+        timings,
+        skipped,
+        cached: Vec::new(),
+    };
+    render_prepared(scene, prepared, start, progress)
+}
+
+/// What the stages before rendering produced, computed now or taken from a cache (the
+/// server keeps lattice volumes and surfaces by content key), for `render_prepared`.
+pub struct Prepared<'a> {
+    /// The analytic volume, when the input is synthetic (for the errors against it).
+    pub synthetic: Option<&'a SyntheticSpec>,
+    /// Samples of the lattice volume the surface was built on.
+    pub samples: usize,
+    pub surface: &'a Surface,
+    /// Timings of the stages so far (0 for cached ones).
+    pub timings: Timings,
+    pub skipped: BTreeMap<String, String>,
+    /// Stages taken from a cache.
+    pub cached: Vec<String>,
+}
+
+/// The render stage and the stats of a job whose surface is ready; `start` is when the
+/// job started (for `timings_ms.total`). Progress runs from 0.4 to 1.
+pub fn render_prepared(
+    scene: &Scene,
+    prepared: Prepared<'_>,
+    start: Instant,
+    progress: Progress<'_>,
+) -> Result<JobOutput, JobError> {
+    let Prepared {
+        synthetic: synthetic_spec,
+        samples,
+        surface,
+        mut timings,
+        mut skipped,
+        cached,
+    } = prepared;
     let t = Instant::now();
     let camera = Camera::new(&scene.camera, scene.image.width, scene.image.height)?;
     let lights = Lights::new(&scene.lights)?;
     let wants = |k: OutputKind| scene.outputs.contains(&k);
-    let synthetic = matches!(input, VolumeInput::Synthetic(_));
+    let synthetic = synthetic_spec.is_some();
     let opts = RenderOptions {
         tracer: scene.tracer,
         antialias: scene.image.antialias,
@@ -157,29 +203,29 @@ pub fn run(
         normal: wants(OutputKind::Normal) || synthetic,
     };
     let render_progress = |f: f64| progress(0.4 + 0.6 * f);
-    let (mut frame, rstats) = match render(&surface, &camera, &opts, &render_progress) {
+    let (mut frame, rstats) = match render(surface, &camera, &opts, &render_progress) {
         Err(crate::render::RenderError::Cancelled) => return Err(JobError::Cancelled),
         r => r?,
     };
     timings.render = ms(t);
     timings.total = ms(start);
 
-    let errors = match input {
-        VolumeInput::Synthetic(spec) if scene.surface.offset == 0.0 => {
+    let errors = match synthetic_spec {
+        Some(spec) if scene.surface.offset == 0.0 => {
             let t = Instant::now();
             let field = spec.field();
             let e = frame_errors(&frame, &camera, field.as_ref(), scene.iso);
             timings.errors = ms(t);
             e
         }
-        VolumeInput::Synthetic(_) => {
+        Some(_) => {
             skipped.insert(
                 "errors".into(),
                 "the surface is offset: no analytic truth".into(),
             );
             None
         }
-        _ => None,
+        None => None,
     };
     if !wants(OutputKind::Depth) {
         frame.depth = None;
@@ -211,9 +257,9 @@ pub fn run(
     let (band_bytes, class_bytes) = surface.bytes();
     let stats = JobStats {
         timings_ms: timings,
-        cached: Vec::new(),
+        cached,
         skipped,
-        samples: volume.grid.layout().len(),
+        samples,
         surface_cells: surface.band().len(),
         rays: rstats.rays,
         steps_per_ray: StepsPerRay {
@@ -228,7 +274,7 @@ pub fn run(
         lattice: LatticeStats {
             kind: scene.lattice.kind.to_string(),
             density: scene.lattice.density,
-            spacing: volume.lattice.spacing(),
+            spacing: surface.lattice().spacing(),
         },
         estimator: match scene.surface.estimator {
             Estimator::Moments => "moments".into(),

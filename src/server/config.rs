@@ -1,0 +1,99 @@
+//! The service's settings: command-line flags (`latticeray serve --help`), with the
+//! bearer token from the environment so it never shows in a process list.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::Args;
+
+/// Environment variable holding the bearer token; when set, every endpoint but
+/// `/healthz` needs `Authorization: Bearer <token>`.
+pub const TOKEN_ENV: &str = "LATTICERAY_TOKEN";
+
+/// `latticeray serve` flags.
+#[derive(Debug, Clone, Args)]
+pub struct ServeArgs {
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub addr: SocketAddr,
+    /// Directory of the durable store (volumes, jobs, results); created if missing.
+    #[arg(long, default_value = "latticeray-data")]
+    pub data: PathBuf,
+    /// Largest request body, in MiB (uploads and JSON alike).
+    #[arg(long, default_value_t = 1024)]
+    pub max_body_mib: u64,
+    /// Jobs waiting at most; past it POST /v1/jobs answers 503 with Retry-After.
+    #[arg(long, default_value_t = 256)]
+    pub queue_capacity: usize,
+    /// Jobs rendering at the same time (they share one rayon pool sized to the machine).
+    #[arg(long, default_value_t = 2)]
+    pub concurrent_jobs: usize,
+    /// A job running longer fails, in seconds.
+    #[arg(long, default_value_t = 600)]
+    pub job_time_limit_s: u64,
+    /// Memory for cached lattice volumes and surfaces, in MiB.
+    #[arg(long, default_value_t = 1024)]
+    pub cache_mib: u64,
+    /// Largest image, in pixels (width × height).
+    #[arg(long, default_value_t = 4096 * 4096)]
+    pub max_image_pixels: u64,
+    /// Largest volume, in samples.
+    #[arg(long, default_value_t = 1 << 28)]
+    pub max_volume_samples: u64,
+}
+
+/// Everything the service runs with.
+#[derive(Debug, Clone)]
+pub struct Config {
+    pub addr: SocketAddr,
+    pub data_dir: PathBuf,
+    pub max_body_bytes: u64,
+    pub queue_capacity: usize,
+    pub concurrent_jobs: usize,
+    pub job_time_limit: Duration,
+    pub cache_bytes: usize,
+    pub max_image_pixels: u64,
+    pub max_volume_samples: u64,
+    /// The bearer token every endpoint but /healthz asks for, when set.
+    pub token: Option<String>,
+}
+
+const MIB: u64 = 1 << 20;
+
+impl Config {
+    /// The flags, with the token read from `LATTICERAY_TOKEN` (empty means none).
+    pub fn from_args(args: &ServeArgs) -> Config {
+        let token = std::env::var(TOKEN_ENV).ok().filter(|t| !t.is_empty());
+        Config {
+            addr: args.addr,
+            data_dir: args.data.clone(),
+            max_body_bytes: args.max_body_mib.saturating_mul(MIB),
+            queue_capacity: args.queue_capacity.max(1),
+            concurrent_jobs: args.concurrent_jobs.max(1),
+            job_time_limit: Duration::from_secs(args.job_time_limit_s.max(1)),
+            cache_bytes: usize::try_from(args.cache_mib.saturating_mul(MIB)).unwrap_or(usize::MAX),
+            max_image_pixels: args.max_image_pixels,
+            max_volume_samples: args.max_volume_samples,
+            token,
+        }
+    }
+
+    /// The defaults of the flags for `data_dir`, no token (tests and embedding).
+    pub fn new(addr: SocketAddr, data_dir: PathBuf) -> Config {
+        let args = ServeArgs {
+            addr,
+            data: data_dir,
+            max_body_mib: 1024,
+            queue_capacity: 256,
+            concurrent_jobs: 2,
+            job_time_limit_s: 600,
+            cache_mib: 1024,
+            max_image_pixels: 4096 * 4096,
+            max_volume_samples: 1 << 28,
+        };
+        let mut config = Config::from_args(&args);
+        config.token = None;
+        config
+    }
+}

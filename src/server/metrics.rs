@@ -1,0 +1,107 @@
+//! Counters for `GET /metrics` (Prometheus text format 0.0.4): queue depth, jobs by state,
+//! stage timings, cache use.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::sync::{Mutex, MutexGuard};
+
+use crate::job::stats::Timings;
+
+use super::store::JobStatus;
+
+#[derive(Default)]
+struct Counters {
+    /// Stage → (seconds in all, jobs that ran it).
+    stages: BTreeMap<&'static str, (f64, u64)>,
+    /// Stage → times it was taken from the cache.
+    cache_hits: BTreeMap<String, u64>,
+}
+
+#[derive(Default)]
+pub struct Metrics {
+    counters: Mutex<Counters>,
+}
+
+/// The gauges read when the metrics are asked for.
+pub struct Snapshot {
+    pub queue_depth: usize,
+    pub jobs: Vec<(JobStatus, u64)>,
+    pub cache_bytes: usize,
+    pub cache_entries: usize,
+}
+
+impl Metrics {
+    fn counters(&self) -> MutexGuard<'_, Counters> {
+        self.counters.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// A finished job's stage timings and the stages it took from the cache.
+    pub fn record_job(&self, t: &Timings, cached: &[String]) {
+        let mut c = self.counters();
+        for (stage, ms) in [
+            ("load", t.load),
+            ("resample", t.resample),
+            ("surface", t.surface),
+            ("render", t.render),
+            ("errors", t.errors),
+            ("total", t.total),
+        ] {
+            let e = c.stages.entry(stage).or_default();
+            e.0 += ms / 1e3;
+            e.1 += 1;
+        }
+        for stage in cached {
+            *c.cache_hits.entry(stage.clone()).or_default() += 1;
+        }
+    }
+
+    pub fn render(&self, s: &Snapshot) -> String {
+        let c = self.counters();
+        let mut out = String::new();
+        let _ = writeln!(out, "# HELP latticeray_queue_depth Jobs waiting to run.");
+        let _ = writeln!(out, "# TYPE latticeray_queue_depth gauge");
+        let _ = writeln!(out, "latticeray_queue_depth {}", s.queue_depth);
+        let _ = writeln!(out, "# HELP latticeray_jobs Jobs in the store by state.");
+        let _ = writeln!(out, "# TYPE latticeray_jobs gauge");
+        for status in JobStatus::ALL {
+            let n = s
+                .jobs
+                .iter()
+                .find(|(st, _)| *st == status)
+                .map_or(0, |(_, n)| *n);
+            let _ = writeln!(out, "latticeray_jobs{{state=\"{}\"}} {n}", status.as_str());
+        }
+        let _ = writeln!(
+            out,
+            "# HELP latticeray_stage_seconds Time in each pipeline stage of finished jobs."
+        );
+        let _ = writeln!(out, "# TYPE latticeray_stage_seconds summary");
+        for (stage, (sum, count)) in &c.stages {
+            let _ = writeln!(
+                out,
+                "latticeray_stage_seconds_sum{{stage=\"{stage}\"}} {sum}"
+            );
+            let _ = writeln!(
+                out,
+                "latticeray_stage_seconds_count{{stage=\"{stage}\"}} {count}"
+            );
+        }
+        let _ = writeln!(
+            out,
+            "# HELP latticeray_cache_hits_total Stages taken from the cache."
+        );
+        let _ = writeln!(out, "# TYPE latticeray_cache_hits_total counter");
+        for (stage, n) in &c.cache_hits {
+            let _ = writeln!(out, "latticeray_cache_hits_total{{stage=\"{stage}\"}} {n}");
+        }
+        let _ = writeln!(
+            out,
+            "# HELP latticeray_cache_bytes Bytes held by the stage cache."
+        );
+        let _ = writeln!(out, "# TYPE latticeray_cache_bytes gauge");
+        let _ = writeln!(out, "latticeray_cache_bytes {}", s.cache_bytes);
+        let _ = writeln!(out, "# TYPE latticeray_cache_entries gauge");
+        let _ = writeln!(out, "latticeray_cache_entries {}", s.cache_entries);
+        out
+    }
+}

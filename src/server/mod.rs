@@ -1,0 +1,199 @@
+//! `latticeray serve`: the HTTP service (CONTRACT.md "HTTP").
+//!
+//! Requests are handled on tokio; jobs run on one rayon pool sized to the machine, taken
+//! from a bounded queue by `concurrent_jobs` dispatcher threads (`worker`). Everything
+//! accepted is durable in --data DIR before it is acknowledged: records in SQLite, bytes
+//! as files written atomically (`store`). At start-up, jobs that were queued or running
+//! when the previous process ended (kill -9 included) are queued again. Lattice volumes
+//! and surfaces are cached by content key (`cache`, `runner`), so a job on a volume
+//! already prepared goes straight to rendering.
+
+mod body;
+mod cache;
+mod config;
+mod error;
+mod healthcheck;
+mod ids;
+mod live;
+mod metrics;
+mod openapi;
+mod queue;
+mod routes;
+mod runner;
+mod state;
+mod store;
+mod views;
+mod worker;
+
+use std::net::SocketAddr;
+use std::sync::{Arc, Mutex};
+
+use tokio::sync::oneshot;
+
+pub use config::{Config, ServeArgs, TOKEN_ENV};
+pub use error::ServerError;
+pub use healthcheck::healthcheck;
+pub use openapi::openapi_json;
+
+use cache::StageCache;
+use live::LiveJobs;
+use metrics::Metrics;
+use queue::{BoundedQueue, JobQueue};
+use state::AppState;
+use store::{FileBlobs, JobStatus, SqliteStore, Store};
+
+/// A service started by `start`; `stop` ends it.
+pub struct RunningServer {
+    addr: SocketAddr,
+    shutdown: oneshot::Sender<()>,
+    server: tokio::task::JoinHandle<std::io::Result<()>>,
+    state: Arc<AppState>,
+}
+
+impl RunningServer {
+    /// The address it listens on (the real port when asked for port 0).
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// Stops accepting requests, finishes the ones in flight and stops the dispatchers
+    /// once their current job ends. Jobs still queued stay in the store for the next start.
+    pub async fn stop(self) -> Result<(), ServerError> {
+        // The server task may already have ended; then there is no one to tell.
+        let _ = self.shutdown.send(());
+        let served = self.server.await;
+        self.state.queue.close();
+        match served {
+            Ok(result) => result.map_err(ServerError::Http),
+            Err(e) => Err(ServerError::Runtime(e.to_string())),
+        }
+    }
+}
+
+fn io_error(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> ServerError + '_ {
+    move |source| {
+        ServerError::Store(error::StoreError::Io {
+            path: path.display().to_string(),
+            source,
+        })
+    }
+}
+
+/// Opens the store in `config.data_dir`, queues the jobs left unfinished, starts the
+/// workers and listens. Call on a tokio runtime.
+pub async fn start(config: Config) -> Result<RunningServer, ServerError> {
+    let dir = config.data_dir.clone();
+    std::fs::create_dir_all(&dir).map_err(io_error(&dir))?;
+    let spool_dir = dir.join("spool");
+    // Uploads a previous process was receiving are incomplete: nothing refers to them.
+    if spool_dir.exists() {
+        std::fs::remove_dir_all(&spool_dir).map_err(io_error(&spool_dir))?;
+    }
+    std::fs::create_dir_all(&spool_dir).map_err(io_error(&spool_dir))?;
+    let store = SqliteStore::open(&dir.join("latticeray.sqlite3"))?;
+    let requeued = store.requeue_interrupted()?;
+    let blobs = FileBlobs::open(dir.join("blobs"))?;
+    let queue = BoundedQueue::new(config.queue_capacity);
+    let pending = store.jobs(Some(JobStatus::Queued))?;
+    for job in &pending {
+        queue.push_recovered(job.id.clone());
+    }
+    if !pending.is_empty() {
+        tracing::info!(
+            queued = pending.len(),
+            interrupted = requeued,
+            "jobs from before the restart queued again"
+        );
+    }
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("latticeray-job-{i}"))
+        .build()
+        .map_err(|e| ServerError::Runtime(e.to_string()))?;
+    let state = Arc::new(AppState {
+        cache: StageCache::new(config.cache_bytes),
+        config,
+        store: Arc::new(store),
+        blobs: Arc::new(blobs),
+        queue: Arc::new(queue),
+        live: LiveJobs::default(),
+        metrics: Metrics::default(),
+        spool_dir,
+        submit: Mutex::new(()),
+    });
+    worker::spawn(state.clone(), Arc::new(pool))
+        .map_err(|e| ServerError::Runtime(format!("cannot start the dispatchers: {e}")))?;
+    let listener = tokio::net::TcpListener::bind(state.config.addr)
+        .await
+        .map_err(|source| ServerError::Bind {
+            addr: state.config.addr.to_string(),
+            source,
+        })?;
+    let addr = listener.local_addr().map_err(ServerError::Http)?;
+    let (shutdown, stopped) = oneshot::channel::<()>();
+    let app = routes::router(state.clone());
+    let server = tokio::spawn(async move {
+        axum::serve(listener, app)
+            .with_graceful_shutdown(async {
+                // A dropped sender ends the server as well.
+                let _ = stopped.await;
+            })
+            .await
+    });
+    tracing::info!(%addr, data = %state.config.data_dir.display(), "listening");
+    Ok(RunningServer {
+        addr,
+        shutdown,
+        server,
+        state,
+    })
+}
+
+/// Ctrl-C or SIGTERM.
+async fn termination() {
+    let ctrl_c = tokio::signal::ctrl_c();
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{signal, SignalKind};
+        match signal(SignalKind::terminate()) {
+            Ok(mut term) => {
+                tokio::select! {
+                    _ = ctrl_c => {}
+                    _ = term.recv() => {}
+                }
+            }
+            Err(_) => {
+                let _ = ctrl_c.await;
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = ctrl_c.await;
+    }
+}
+
+/// `latticeray serve`: logs to stderr (RUST_LOG filters, default info), serves until
+/// Ctrl-C or SIGTERM.
+pub fn serve(args: &ServeArgs) -> Result<(), ServerError> {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    // Already set (embedding): keep that one.
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+    let config = Config::from_args(args);
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .thread_name("latticeray-http")
+        .build()
+        .map_err(|e| ServerError::Runtime(e.to_string()))?;
+    runtime.block_on(async {
+        let running = start(config).await?;
+        termination().await;
+        tracing::info!("stopping");
+        running.stop().await
+    })
+}

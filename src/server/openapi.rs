@@ -1,0 +1,60 @@
+//! The OpenAPI 3.1 document of the API, generated from the handlers' annotations and
+//! committed as api/openapi.json (`latticeray openapi > api/openapi.json`; a test fails
+//! when the two differ).
+
+use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
+use utoipa::{Modify, OpenApi};
+
+use super::error::{ErrorBody, ErrorDetail};
+use super::routes::*;
+use super::store::JobStatus;
+use super::views::{Health, JobList, JobView, VolumeView};
+
+#[derive(OpenApi)]
+#[openapi(
+    info(
+        title = "latticeray",
+        description = "Ray casting of volumes on BCC and FCC lattices. Errors are \
+                       {\"error\": {\"code\", \"message\"}}. With LATTICERAY_TOKEN set, every \
+                       endpoint but /healthz needs `Authorization: Bearer <token>`."
+    ),
+    paths(
+        upload_volume, create_synthetic, get_volume, delete_volume,
+        submit_job, list_jobs, get_job, cancel_job,
+        job_image, job_depth, job_normal, job_stats,
+        healthz, metrics
+    ),
+    components(schemas(VolumeView, JobView, JobList, JobStatus, Health, ErrorBody, ErrorDetail)),
+    modifiers(&BearerToken),
+    tags(
+        (name = "volumes", description = "Input volumes, content-addressed."),
+        (name = "jobs", description = "Render jobs and their results."),
+        (name = "system", description = "Health and metrics.")
+    )
+)]
+struct ApiDoc;
+
+struct BearerToken;
+
+impl Modify for BearerToken {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        if let Some(components) = openapi.components.as_mut() {
+            components.add_security_scheme(
+                "bearer",
+                SecurityScheme::Http(HttpBuilder::new().scheme(HttpAuthScheme::Bearer).build()),
+            );
+        }
+    }
+}
+
+/// The document, pretty-printed with a final newline (as committed).
+pub fn openapi_json() -> String {
+    let mut doc = ApiDoc::openapi();
+    // The crate's own version, so the file does not change with utoipa's.
+    doc.info.version = env!("CARGO_PKG_VERSION").to_string();
+    let mut text = doc
+        .to_pretty_json()
+        .unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"));
+    text.push('\n');
+    text
+}

@@ -1,0 +1,128 @@
+//! The HTTP API (CONTRACT.md "HTTP"): routes, bearer-token check, JSON errors for
+//! unknown routes and methods, one tracing span per request.
+
+mod jobs;
+mod system;
+mod volumes;
+
+use std::sync::Arc;
+
+use axum::extract::{Request, State};
+use axum::http::{header, HeaderValue, StatusCode};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::Router;
+use tower_http::trace::TraceLayer;
+
+use super::error::ApiError;
+use super::state::AppState;
+
+pub use jobs::__path_cancel_job;
+pub use jobs::__path_get_job;
+pub use jobs::__path_job_depth;
+pub use jobs::__path_job_image;
+pub use jobs::__path_job_normal;
+pub use jobs::__path_job_stats;
+pub use jobs::__path_list_jobs;
+pub use jobs::__path_submit_job;
+pub use system::__path_healthz;
+pub use system::__path_metrics;
+pub use volumes::__path_create_synthetic;
+pub use volumes::__path_delete_volume;
+pub use volumes::__path_get_volume;
+pub use volumes::__path_upload_volume;
+
+pub fn router(state: Arc<AppState>) -> Router {
+    let api = Router::new()
+        .route("/v1/volumes", post(volumes::upload_volume))
+        .route("/v1/volumes/synthetic", post(volumes::create_synthetic))
+        .route(
+            "/v1/volumes/{id}",
+            get(volumes::get_volume).delete(volumes::delete_volume),
+        )
+        .route("/v1/jobs", post(jobs::submit_job).get(jobs::list_jobs))
+        .route("/v1/jobs/{id}", get(jobs::get_job).delete(jobs::cancel_job))
+        .route("/v1/jobs/{id}/image.png", get(jobs::job_image))
+        .route("/v1/jobs/{id}/depth.npy", get(jobs::job_depth))
+        .route("/v1/jobs/{id}/normal.npy", get(jobs::job_normal))
+        .route("/v1/jobs/{id}/stats", get(jobs::job_stats))
+        .route("/metrics", get(system::metrics))
+        .route_layer(middleware::from_fn_with_state(state.clone(), require_token));
+    Router::new()
+        .route("/healthz", get(system::healthz))
+        .merge(api)
+        .fallback(unknown_route)
+        .method_not_allowed_fallback(method_not_allowed)
+        .layer(TraceLayer::new_for_http())
+        .with_state(state)
+}
+
+async fn unknown_route(req: Request) -> ApiError {
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        "not_found",
+        format!("no endpoint {} {}", req.method(), req.uri().path()),
+    )
+}
+
+async fn method_not_allowed(req: Request) -> ApiError {
+    ApiError::new(
+        StatusCode::METHOD_NOT_ALLOWED,
+        "method_not_allowed",
+        format!("{} is not allowed on {}", req.method(), req.uri().path()),
+    )
+}
+
+/// Equal without an early exit, so the time taken says nothing about the token.
+fn same_secret(a: &[u8], b: &[u8]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+}
+
+async fn require_token(State(state): State<Arc<AppState>>, req: Request, next: Next) -> Response {
+    if let Some(token) = &state.config.token {
+        let given = req
+            .headers()
+            .get(header::AUTHORIZATION)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.strip_prefix("Bearer "));
+        if !given.is_some_and(|g| same_secret(g.as_bytes(), token.as_bytes())) {
+            let mut response = ApiError::new(
+                StatusCode::UNAUTHORIZED,
+                "unauthorized",
+                "this endpoint needs the header `Authorization: Bearer <token>` with the \
+                 service's token (LATTICERAY_TOKEN)",
+            )
+            .into_response();
+            response
+                .headers_mut()
+                .insert(header::WWW_AUTHENTICATE, HeaderValue::from_static("Bearer"));
+            return response;
+        }
+    }
+    next.run(req).await
+}
+
+/// Runs store work off the async threads.
+pub(crate) async fn blocking<T: Send + 'static>(
+    state: &Arc<AppState>,
+    f: impl FnOnce(&AppState) -> Result<T, ApiError> + Send + 'static,
+) -> Result<T, ApiError> {
+    let state = state.clone();
+    tokio::task::spawn_blocking(move || f(&state))
+        .await
+        .map_err(|e| ApiError::internal(format!("a request task failed: {e}")))?
+}
+
+/// An id from a path, checked before it reaches the store.
+pub(crate) fn checked_id(id: &str, prefix: &str, what: &str) -> Result<(), ApiError> {
+    if super::ids::is_valid(id, prefix) {
+        Ok(())
+    } else {
+        Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            "not_found",
+            format!("no {what} with id '{id}': {what} ids are \"{prefix}\" followed by [a-z0-9_]"),
+        ))
+    }
+}

@@ -1,0 +1,122 @@
+//! Blobs as files under DIR/blobs, written through a temporary file in the same directory,
+//! synced, then renamed (atomic on one file system).
+
+use std::fs::{self, File};
+use std::io::{BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use super::BlobStore;
+use crate::server::error::StoreError;
+
+pub struct FileBlobs {
+    root: PathBuf,
+}
+
+static NEXT_TEMP: AtomicU64 = AtomicU64::new(0);
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
+    move |source| StoreError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+impl FileBlobs {
+    pub fn open(root: PathBuf) -> Result<FileBlobs, StoreError> {
+        fs::create_dir_all(&root).map_err(io(&root))?;
+        Ok(FileBlobs { root })
+    }
+
+    /// Keys come from the server's own ids ([a-z0-9_]) and fixed names; `..` and absolute
+    /// parts are refused all the same.
+    fn path(&self, key: &str) -> Result<PathBuf, StoreError> {
+        let safe = !key.is_empty()
+            && key.split('/').all(|part| {
+                !part.is_empty()
+                    && part != "."
+                    && part != ".."
+                    && part
+                        .bytes()
+                        .all(|b| b.is_ascii_alphanumeric() || b"_.-".contains(&b))
+            });
+        if safe {
+            Ok(self.root.join(key))
+        } else {
+            Err(StoreError::Corrupt {
+                id: key.to_string(),
+                problem: "not a valid blob key".into(),
+            })
+        }
+    }
+}
+
+impl BlobStore for FileBlobs {
+    fn put(&self, key: &str, bytes: &[u8]) -> Result<(), StoreError> {
+        self.put_with(key, &mut |w| w.write_all(bytes))
+    }
+
+    fn put_with(
+        &self,
+        key: &str,
+        write: &mut dyn FnMut(&mut dyn Write) -> std::io::Result<()>,
+    ) -> Result<(), StoreError> {
+        let path = self.path(key)?;
+        let dir = path.parent().unwrap_or(&self.root).to_path_buf();
+        fs::create_dir_all(&dir).map_err(io(&dir))?;
+        let temp = dir.join(format!(
+            ".{}.{}.tmp",
+            std::process::id(),
+            NEXT_TEMP.fetch_add(1, Ordering::Relaxed)
+        ));
+        let result = (|| {
+            let mut out = BufWriter::new(File::create(&temp)?);
+            write(&mut out)?;
+            let file = out.into_inner().map_err(|e| e.into_error())?;
+            file.sync_all()?;
+            fs::rename(&temp, &path)?;
+            // The rename itself is durable once the directory is synced.
+            File::open(&dir)?.sync_all()
+        })();
+        if result.is_err() {
+            // Best effort: the temporary may not exist when creating it failed.
+            let _ = fs::remove_file(&temp);
+        }
+        result.map_err(io(&path))
+    }
+
+    fn open(&self, key: &str) -> Result<Option<Box<dyn Read + Send>>, StoreError> {
+        let path = self.path(key)?;
+        match File::open(&path) {
+            Ok(f) => Ok(Some(Box::new(std::io::BufReader::with_capacity(
+                1 << 20,
+                f,
+            )))),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(io(&path)(e)),
+        }
+    }
+
+    fn get(&self, key: &str) -> Result<Option<Vec<u8>>, StoreError> {
+        let path = self.path(key)?;
+        match fs::read(&path) {
+            Ok(b) => Ok(Some(b)),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(io(&path)(e)),
+        }
+    }
+
+    fn delete(&self, key: &str) -> Result<(), StoreError> {
+        let path = self.path(key)?;
+        let result = if path.is_dir() {
+            fs::remove_dir_all(&path)
+        } else {
+            fs::remove_file(&path)
+        };
+        match result {
+            Ok(()) => Ok(()),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+            Err(e) => Err(io(&path)(e)),
+        }
+    }
+}

@@ -1,0 +1,243 @@
+//! `Store` on SQLite (compiled in): one file DIR/latticeray.sqlite3 in WAL mode with
+//! synchronous=FULL, so a committed record survives a crash of the process (kill -9)
+//! and of the machine.
+
+use std::path::Path;
+use std::sync::{Mutex, MutexGuard};
+
+use rusqlite::{params, Connection, OptionalExtension, Row};
+
+use super::{JobRecord, JobStatus, Store, VolumeRecord, VolumeSource};
+use crate::server::error::StoreError;
+use crate::volume::synthetic::SyntheticSpec;
+
+pub struct SqliteStore {
+    conn: Mutex<Connection>,
+}
+
+const SCHEMA: &str = "
+CREATE TABLE IF NOT EXISTS volumes (
+    id         TEXT PRIMARY KEY,
+    dims       TEXT NOT NULL,
+    spacing    TEXT NOT NULL,
+    bytes      INTEGER NOT NULL,
+    synthetic  TEXT,
+    created_ms INTEGER NOT NULL
+);
+CREATE TABLE IF NOT EXISTS jobs (
+    seq             INTEGER PRIMARY KEY AUTOINCREMENT,
+    id              TEXT NOT NULL UNIQUE,
+    status          TEXT NOT NULL,
+    scene           TEXT NOT NULL,
+    error           TEXT,
+    stats           TEXT,
+    created_ms      INTEGER NOT NULL,
+    idempotency_key TEXT UNIQUE
+);
+CREATE INDEX IF NOT EXISTS jobs_status ON jobs (status, seq);
+";
+
+const JOB_COLUMNS: &str = "id, status, scene, error, stats, created_ms";
+
+fn corrupt(id: &str, problem: impl ToString) -> StoreError {
+    StoreError::Corrupt {
+        id: id.to_string(),
+        problem: problem.to_string(),
+    }
+}
+
+/// A job row, its status checked.
+fn job_from_row(row: &Row<'_>) -> rusqlite::Result<Result<JobRecord, StoreError>> {
+    let id: String = row.get(0)?;
+    let status: String = row.get(1)?;
+    let Some(status) = JobStatus::parse(&status) else {
+        return Ok(Err(corrupt(&id, format!("unknown status '{status}'"))));
+    };
+    Ok(Ok(JobRecord {
+        id,
+        status,
+        scene: row.get(2)?,
+        error: row.get(3)?,
+        stats: row.get(4)?,
+        created_ms: row.get(5)?,
+    }))
+}
+
+impl SqliteStore {
+    pub fn open(path: &Path) -> Result<SqliteStore, StoreError> {
+        let conn = Connection::open(path)?;
+        conn.pragma_update(None, "journal_mode", "WAL")?;
+        conn.pragma_update(None, "synchronous", "FULL")?;
+        conn.busy_timeout(std::time::Duration::from_secs(5))?;
+        conn.execute_batch(SCHEMA)?;
+        Ok(SqliteStore {
+            conn: Mutex::new(conn),
+        })
+    }
+
+    /// A panic elsewhere while holding the lock leaves the connection usable: SQLite
+    /// rolls back an unfinished transaction itself.
+    fn conn(&self) -> MutexGuard<'_, Connection> {
+        self.conn.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Running jobs of a previous process go back to queued (they run again).
+    pub fn requeue_interrupted(&self) -> Result<usize, StoreError> {
+        Ok(self.conn().execute(
+            "UPDATE jobs SET status = 'queued' WHERE status = 'running'",
+            [],
+        )?)
+    }
+}
+
+impl Store for SqliteStore {
+    fn put_volume(&self, v: &VolumeRecord) -> Result<bool, StoreError> {
+        let synthetic = match &v.source {
+            VolumeSource::Samples => None,
+            VolumeSource::Synthetic(spec) => {
+                Some(serde_json::to_string(spec).map_err(|e| corrupt(&v.id, e))?)
+            }
+        };
+        let dims = serde_json::to_string(&v.dims).map_err(|e| corrupt(&v.id, e))?;
+        let spacing = serde_json::to_string(&v.spacing).map_err(|e| corrupt(&v.id, e))?;
+        let n = self.conn().execute(
+            "INSERT OR IGNORE INTO volumes (id, dims, spacing, bytes, synthetic, created_ms)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+            params![v.id, dims, spacing, v.bytes as i64, synthetic, v.created_ms],
+        )?;
+        Ok(n == 1)
+    }
+
+    fn volume(&self, id: &str) -> Result<Option<VolumeRecord>, StoreError> {
+        let row = self
+            .conn()
+            .query_row(
+                "SELECT dims, spacing, bytes, synthetic, created_ms FROM volumes WHERE id = ?1",
+                [id],
+                |r| {
+                    Ok((
+                        r.get::<_, String>(0)?,
+                        r.get::<_, String>(1)?,
+                        r.get::<_, i64>(2)?,
+                        r.get::<_, Option<String>>(3)?,
+                        r.get::<_, i64>(4)?,
+                    ))
+                },
+            )
+            .optional()?;
+        let Some((dims, spacing, bytes, synthetic, created_ms)) = row else {
+            return Ok(None);
+        };
+        let source = match synthetic {
+            None => VolumeSource::Samples,
+            Some(json) => VolumeSource::Synthetic(
+                SyntheticSpec::from_json(&json).map_err(|e| corrupt(id, e))?,
+            ),
+        };
+        Ok(Some(VolumeRecord {
+            id: id.to_string(),
+            dims: serde_json::from_str(&dims).map_err(|e| corrupt(id, e))?,
+            spacing: serde_json::from_str(&spacing).map_err(|e| corrupt(id, e))?,
+            bytes: bytes.max(0) as u64,
+            source,
+            created_ms,
+        }))
+    }
+
+    fn delete_volume(&self, id: &str) -> Result<bool, StoreError> {
+        Ok(self
+            .conn()
+            .execute("DELETE FROM volumes WHERE id = ?1", [id])?
+            == 1)
+    }
+
+    fn insert_job(
+        &self,
+        job: &JobRecord,
+        idempotency_key: Option<&str>,
+    ) -> Result<(JobRecord, bool), StoreError> {
+        let mut conn = self.conn();
+        let tx = conn.transaction()?;
+        if let Some(key) = idempotency_key {
+            let existing = tx
+                .query_row(
+                    &format!("SELECT {JOB_COLUMNS} FROM jobs WHERE idempotency_key = ?1"),
+                    [key],
+                    job_from_row,
+                )
+                .optional()?;
+            if let Some(found) = existing {
+                return Ok((found?, false));
+            }
+        }
+        tx.execute(
+            "INSERT INTO jobs (id, status, scene, error, stats, created_ms, idempotency_key)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+            params![
+                job.id,
+                job.status.as_str(),
+                job.scene,
+                job.error,
+                job.stats,
+                job.created_ms,
+                idempotency_key
+            ],
+        )?;
+        tx.commit()?;
+        Ok((job.clone(), true))
+    }
+
+    fn job(&self, id: &str) -> Result<Option<JobRecord>, StoreError> {
+        let found = self
+            .conn()
+            .query_row(
+                &format!("SELECT {JOB_COLUMNS} FROM jobs WHERE id = ?1"),
+                [id],
+                job_from_row,
+            )
+            .optional()?;
+        found.transpose()
+    }
+
+    fn jobs(&self, status: Option<JobStatus>) -> Result<Vec<JobRecord>, StoreError> {
+        let conn = self.conn();
+        let mut stmt = conn.prepare(&format!(
+            "SELECT {JOB_COLUMNS} FROM jobs WHERE ?1 IS NULL OR status = ?1 ORDER BY seq"
+        ))?;
+        let rows = stmt.query_map([status.map(JobStatus::as_str)], job_from_row)?;
+        let mut jobs = Vec::new();
+        for row in rows {
+            jobs.push(row??);
+        }
+        Ok(jobs)
+    }
+
+    fn transition(
+        &self,
+        id: &str,
+        from: JobStatus,
+        to: JobStatus,
+        error: Option<&str>,
+        stats: Option<&str>,
+    ) -> Result<bool, StoreError> {
+        let n = self.conn().execute(
+            "UPDATE jobs SET status = ?3, error = ?4, stats = ?5 WHERE id = ?1 AND status = ?2",
+            params![id, from.as_str(), to.as_str(), error, stats],
+        )?;
+        Ok(n == 1)
+    }
+
+    fn count_jobs(&self) -> Result<Vec<(JobStatus, u64)>, StoreError> {
+        let conn = self.conn();
+        let mut stmt = conn.prepare("SELECT status, COUNT(*) FROM jobs GROUP BY status")?;
+        let rows = stmt.query_map([], |r| Ok((r.get::<_, String>(0)?, r.get::<_, i64>(1)?)))?;
+        let mut counts = Vec::new();
+        for row in rows {
+            let (status, n) = row?;
+            if let Some(s) = JobStatus::parse(&status) {
+                counts.push((s, n.max(0) as u64));
+            }
+        }
+        Ok(counts)
+    }
+}

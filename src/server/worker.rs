@@ -1,0 +1,173 @@
+//! Job workers: `concurrent_jobs` dispatcher threads take ids from the queue and run each
+//! job inside one rayon pool sized to the machine (never on the async runtime's threads).
+//! A job's progress callback publishes its progress and answers false once the job is
+//! cancelled or past its time limit; a panic fails only that job.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+use crate::job::{JobError, JobOutput, Scene};
+use crate::render::outputs::{DEPTH_FILE, IMAGE_FILE, NORMAL_FILE};
+
+use super::error::StoreError;
+use super::runner::{run_job, RunError};
+use super::state::AppState;
+use super::store::{JobRecord, JobStatus};
+
+/// Starts the dispatcher threads; they end when the queue is closed.
+pub fn spawn(
+    state: Arc<AppState>,
+    pool: Arc<rayon::ThreadPool>,
+) -> std::io::Result<Vec<JoinHandle<()>>> {
+    (0..state.config.concurrent_jobs)
+        .map(|n| {
+            let (state, pool) = (state.clone(), pool.clone());
+            std::thread::Builder::new()
+                .name(format!("latticeray-dispatch-{n}"))
+                .spawn(move || {
+                    while let Some(id) = state.queue.pop() {
+                        execute(&state, &pool, &id);
+                    }
+                })
+        })
+        .collect()
+}
+
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "a panic without a message".to_string()
+    }
+}
+
+/// What a finished job becomes.
+struct Outcome {
+    status: JobStatus,
+    error: Option<String>,
+    stats: Option<String>,
+}
+
+impl Outcome {
+    fn failed(message: String) -> Outcome {
+        Outcome {
+            status: JobStatus::Failed,
+            error: Some(message),
+            stats: None,
+        }
+    }
+}
+
+/// Runs one job, if it is still queued (a cancelled job is skipped).
+fn execute(state: &AppState, pool: &rayon::ThreadPool, id: &str) {
+    let span = tracing::info_span!("job", id);
+    let _entered = span.enter();
+    let record = match claim(state, id) {
+        Ok(Some(r)) => r,
+        Ok(None) => return,
+        Err(e) => {
+            tracing::error!(error = %e, "cannot start the job");
+            return;
+        }
+    };
+    tracing::info!("running");
+    let control = state.live.start(id);
+    let deadline = Instant::now() + state.config.job_time_limit;
+    let timed_out = AtomicBool::new(false);
+    let progress = |f: f64| {
+        control.set_progress(f);
+        if control.is_cancelled() {
+            return false;
+        }
+        if Instant::now() > deadline {
+            timed_out.store(true, Ordering::Relaxed);
+            return false;
+        }
+        true
+    };
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        pool.install(|| -> Result<JobOutput, RunError> {
+            let scene = Scene::from_json(&record.scene).map_err(JobError::from)?;
+            run_job(state, &scene, &progress)
+        })
+    }));
+    let outcome = match result {
+        Ok(Ok(output)) => match save_results(state, id, &output) {
+            Ok(stats) => {
+                state
+                    .metrics
+                    .record_job(&output.stats.timings_ms, &output.stats.cached);
+                Outcome {
+                    status: JobStatus::Succeeded,
+                    error: None,
+                    stats: Some(stats),
+                }
+            }
+            Err(e) => Outcome::failed(format!("cannot store the results: {e}")),
+        },
+        Ok(Err(RunError::Job(JobError::Cancelled))) if timed_out.load(Ordering::Relaxed) => {
+            Outcome::failed(format!(
+                "the job ran past its time limit of {} s",
+                state.config.job_time_limit.as_secs()
+            ))
+        }
+        Ok(Err(RunError::Job(JobError::Cancelled))) => Outcome {
+            status: JobStatus::Canceled,
+            error: None,
+            stats: None,
+        },
+        Ok(Err(e)) => Outcome::failed(e.to_string()),
+        Err(payload) => Outcome::failed(format!(
+            "the job panicked: {}",
+            panic_message(payload.as_ref())
+        )),
+    };
+    // A job cancelled while it ran is already `canceled`: this then changes nothing.
+    match state.store.transition(
+        id,
+        JobStatus::Running,
+        outcome.status,
+        outcome.error.as_deref(),
+        outcome.stats.as_deref(),
+    ) {
+        Ok(_) => tracing::info!(status = outcome.status.as_str(), error = ?outcome.error, "done"),
+        Err(e) => tracing::error!(error = %e, "cannot record the job's end"),
+    }
+    state.live.finish(id);
+}
+
+/// Moves the job from queued to running; None when it is no longer queued.
+fn claim(state: &AppState, id: &str) -> Result<Option<JobRecord>, StoreError> {
+    if !state
+        .store
+        .transition(id, JobStatus::Queued, JobStatus::Running, None, None)?
+    {
+        return Ok(None);
+    }
+    state.store.job(id)
+}
+
+/// Writes the frame's files; returns stats.json.
+fn save_results(state: &AppState, id: &str, output: &JobOutput) -> Result<String, String> {
+    let frame = &output.frame;
+    let png = frame.png_bytes().map_err(|e| e.to_string())?;
+    let put = |file: &str, bytes: &[u8]| {
+        state
+            .blobs
+            .put(&JobRecord::result_key(id, file), bytes)
+            .map_err(|e| e.to_string())
+    };
+    put(IMAGE_FILE, &png)?;
+    if let Some(depth) = frame.depth_npy().map_err(|e| e.to_string())? {
+        put(DEPTH_FILE, &depth)?;
+    }
+    if let Some(normal) = frame.normal_npy().map_err(|e| e.to_string())? {
+        put(NORMAL_FILE, &normal)?;
+    }
+    serde_json::to_string(&output.stats).map_err(|e| e.to_string())
+}
