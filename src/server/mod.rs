@@ -25,6 +25,7 @@ mod store;
 mod views;
 mod worker;
 
+use std::io::IsTerminal;
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex};
 
@@ -79,9 +80,9 @@ fn io_error(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> ServerErro
     }
 }
 
-/// Opens the store in `config.data_dir`, queues the jobs left unfinished, starts the
-/// workers and listens. Call on a tokio runtime.
-pub async fn start(config: Config) -> Result<RunningServer, ServerError> {
+/// Opens the store in `config.data_dir`, queues the jobs left unfinished and makes the
+/// job pool.
+fn open(config: Config) -> Result<(Arc<AppState>, rayon::ThreadPool), ServerError> {
     let dir = config.data_dir.clone();
     std::fs::create_dir_all(&dir).map_err(io_error(&dir))?;
     let spool_dir = dir.join("spool");
@@ -122,14 +123,21 @@ pub async fn start(config: Config) -> Result<RunningServer, ServerError> {
         spool_dir,
         submit: Mutex::new(()),
     });
-    worker::spawn(state.clone(), Arc::new(pool))
-        .map_err(|e| ServerError::Runtime(format!("cannot start the dispatchers: {e}")))?;
-    let listener = tokio::net::TcpListener::bind(state.config.addr)
+    Ok((state, pool))
+}
+
+/// Opens the store in `config.data_dir`, queues the jobs left unfinished, starts the
+/// workers and listens. Call on a tokio runtime.
+pub async fn start(config: Config) -> Result<RunningServer, ServerError> {
+    let listener = tokio::net::TcpListener::bind(config.addr)
         .await
         .map_err(|source| ServerError::Bind {
-            addr: state.config.addr.to_string(),
+            addr: config.addr.to_string(),
             source,
         })?;
+    let (state, pool) = open(config)?;
+    worker::spawn(state.clone(), Arc::new(pool))
+        .map_err(|e| ServerError::Runtime(format!("cannot start the dispatchers: {e}")))?;
     let addr = listener.local_addr().map_err(ServerError::Http)?;
     let (shutdown, stopped) = oneshot::channel::<()>();
     let app = routes::router(state.clone());
@@ -183,6 +191,7 @@ pub fn serve(args: &ServeArgs) -> Result<(), ServerError> {
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
         .try_init();
     let config = Config::from_args(args);
     let runtime = tokio::runtime::Builder::new_multi_thread()

@@ -9,6 +9,7 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::Instant;
 
+use crate::job::pipeline::Progress;
 use crate::job::{JobError, JobOutput, Scene};
 use crate::render::outputs::{DEPTH_FILE, IMAGE_FILE, NORMAL_FILE};
 
@@ -63,8 +64,15 @@ impl Outcome {
     }
 }
 
+/// How a job's scene becomes its output: `run_job`, or another runner in tests.
+type Runner = dyn Fn(&AppState, &Scene, Progress<'_>) -> Result<JobOutput, RunError> + Sync;
+
 /// Runs one job, if it is still queued (a cancelled job is skipped).
 fn execute(state: &AppState, pool: &rayon::ThreadPool, id: &str) {
+    execute_with(state, pool, id, &run_job)
+}
+
+fn execute_with(state: &AppState, pool: &rayon::ThreadPool, id: &str, runner: &Runner) {
     let span = tracing::info_span!("job", id);
     let _entered = span.enter();
     let record = match claim(state, id) {
@@ -93,7 +101,7 @@ fn execute(state: &AppState, pool: &rayon::ThreadPool, id: &str) {
     let result = catch_unwind(AssertUnwindSafe(|| {
         pool.install(|| -> Result<JobOutput, RunError> {
             let scene = Scene::from_json(&record.scene).map_err(JobError::from)?;
-            run_job(state, &scene, &progress)
+            runner(state, &scene, &progress)
         })
     }));
     let outcome = match result {
@@ -170,4 +178,52 @@ fn save_results(state: &AppState, id: &str, output: &JobOutput) -> Result<String
         put(NORMAL_FILE, &normal)?;
     }
     serde_json::to_string(&output.stats).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::server::{open, Config};
+
+    const SCENE: &str = r#"{"volume": {"synthetic": {"kind": "sphere", "size": [12, 12, 12]}},
+        "camera": {"eye": [30, 20, 10], "target": [5.5, 5.5, 5.5]},
+        "image": {"width": 8, "height": 8}}"#;
+
+    fn queue_job(state: &AppState, id: &str) {
+        let record = JobRecord {
+            id: id.into(),
+            status: JobStatus::Queued,
+            scene: SCENE.into(),
+            error: None,
+            stats: None,
+            created_ms: 0,
+        };
+        state.store.insert_job(&record, None).unwrap();
+    }
+
+    #[test]
+    fn a_panicking_job_fails_with_its_message_and_the_next_job_runs() {
+        let dir = std::env::temp_dir().join(format!("latticeray-worker-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let config = Config::new("127.0.0.1:0".parse().unwrap(), dir.clone());
+        let (state, pool) = open(config).unwrap();
+        queue_job(&state, "job_panics");
+        queue_job(&state, "job_after");
+        execute_with(&state, &pool, "job_panics", &|_, _, _| {
+            panic!("boom in the renderer")
+        });
+        let failed = state.store.job("job_panics").unwrap().unwrap();
+        assert_eq!(failed.status, JobStatus::Failed);
+        let error = failed.error.unwrap_or_default();
+        assert!(error.contains("boom in the renderer"), "{error}");
+        execute(&state, &pool, "job_after");
+        let after = state.store.job("job_after").unwrap().unwrap();
+        assert_eq!(after.status, JobStatus::Succeeded, "{:?}", after.error);
+        assert!(state
+            .blobs
+            .get(&JobRecord::result_key("job_after", IMAGE_FILE))
+            .unwrap()
+            .is_some());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use axum::body::Body;
-use axum::extract::{Path, Query, State};
+use axum::extract::{Query, State};
 use axum::http::{header, HeaderMap, StatusCode, Uri};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
@@ -11,7 +11,7 @@ use serde::Deserialize;
 use utoipa::IntoParams;
 
 use super::volumes::parse_synthetic;
-use super::{blocking, checked_id};
+use super::{blocking, checked_id, IdPath};
 use crate::job::scene::VolumeSpec;
 use crate::job::Scene;
 use crate::render::outputs::{DEPTH_FILE, IMAGE_FILE, NORMAL_FILE};
@@ -243,7 +243,7 @@ async fn find_job(state: &Arc<AppState>, id: String) -> Result<JobRecord, ApiErr
         (status = 404, description = "No such job.", body = ErrorBody)))]
 pub async fn get_job(
     State(state): State<Arc<AppState>>,
-    Path(id): Path<String>,
+    IdPath(id): IdPath,
 ) -> Result<Json<JobView>, ApiError> {
     let job = find_job(&state, id).await?;
     Ok(Json(JobView::of(&job, &state.live)))
@@ -259,7 +259,7 @@ pub async fn get_job(
         (status = 409, description = "The job had already finished.", body = ErrorBody)))]
 pub async fn cancel_job(
     State(state): State<Arc<AppState>>,
-    Path(id): Path<String>,
+    IdPath(id): IdPath,
 ) -> Result<Json<JobView>, ApiError> {
     checked_id(&id, JOB_ID_PREFIX, "job")?;
     let view = blocking(&state, move |s| {
@@ -282,7 +282,7 @@ pub async fn cancel_job(
             return Err(ApiError::new(
                 StatusCode::CONFLICT,
                 "already_finished",
-                format!("job {id} has already {}", job.status.as_str()),
+                format!("job {id} has already finished: it {}", job.status.as_str()),
             ));
         }
         Ok(JobView::of(&job, &s.live))
@@ -349,7 +349,7 @@ async fn result_file(
         (status = 409, description = "Not succeeded (yet).", body = ErrorBody)))]
 pub async fn job_image(
     State(state): State<Arc<AppState>>,
-    Path(id): Path<String>,
+    IdPath(id): IdPath,
 ) -> Result<Response, ApiError> {
     result_file(state, id, IMAGE_FILE, "color", "image/png").await
 }
@@ -365,7 +365,7 @@ pub async fn job_image(
         (status = 409, description = "Not succeeded (yet).", body = ErrorBody)))]
 pub async fn job_depth(
     State(state): State<Arc<AppState>>,
-    Path(id): Path<String>,
+    IdPath(id): IdPath,
 ) -> Result<Response, ApiError> {
     result_file(state, id, DEPTH_FILE, "depth", "application/octet-stream").await
 }
@@ -381,7 +381,7 @@ pub async fn job_depth(
         (status = 409, description = "Not succeeded (yet).", body = ErrorBody)))]
 pub async fn job_normal(
     State(state): State<Arc<AppState>>,
-    Path(id): Path<String>,
+    IdPath(id): IdPath,
 ) -> Result<Response, ApiError> {
     result_file(state, id, NORMAL_FILE, "normal", "application/octet-stream").await
 }
@@ -397,7 +397,7 @@ pub async fn job_normal(
         (status = 409, description = "Not succeeded (yet).", body = ErrorBody)))]
 pub async fn job_stats(
     State(state): State<Arc<AppState>>,
-    Path(id): Path<String>,
+    IdPath(id): IdPath,
 ) -> Result<Response, ApiError> {
     let job = succeeded_job(&state, id).await?;
     let stats = job.stats.unwrap_or_else(|| "{}".into());

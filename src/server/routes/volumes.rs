@@ -5,14 +5,14 @@ use std::io::Write;
 use std::sync::Arc;
 
 use axum::body::Body;
-use axum::extract::{Path, Query, State};
+use axum::extract::{Query, State};
 use axum::http::{header, HeaderMap, StatusCode, Uri};
 use axum::response::{IntoResponse, Response};
 use axum::Json;
 use serde::Deserialize;
 use utoipa::IntoParams;
 
-use super::{blocking, checked_id};
+use super::{blocking, checked_id, IdPath};
 use crate::server::body::{content_length, read_text, spool, Spooled};
 use crate::server::error::{ApiError, ErrorBody};
 use crate::server::ids::{self, now_ms, VOLUME_ID_PREFIX};
@@ -280,7 +280,7 @@ pub async fn create_synthetic(
         (status = 404, description = "No such volume.", body = ErrorBody)))]
 pub async fn get_volume(
     State(state): State<Arc<AppState>>,
-    Path(id): Path<String>,
+    IdPath(id): IdPath,
 ) -> Result<Json<VolumeView>, ApiError> {
     checked_id(&id, VOLUME_ID_PREFIX, "volume")?;
     let view = blocking(&state, move |s| match s.store.volume(&id)? {
@@ -300,7 +300,7 @@ pub async fn get_volume(
         (status = 404, description = "No such volume.", body = ErrorBody)))]
 pub async fn delete_volume(
     State(state): State<Arc<AppState>>,
-    Path(id): Path<String>,
+    IdPath(id): IdPath,
 ) -> Result<StatusCode, ApiError> {
     checked_id(&id, VOLUME_ID_PREFIX, "volume")?;
     blocking(&state, move |s| {
