@@ -358,6 +358,7 @@ fn expect_error(r: &Response, status: u16, code: &str) {
 fn bad_input_gets_a_4xx_json_error() {
     let server = TestServer::start("bad", |c| {
         c.max_body_bytes = 64 * 1024;
+        c.max_json_bytes = 16 * 1024;
         c.max_image_pixels = 256 * 256;
         c.max_volume_samples = 100_000;
     });
@@ -370,7 +371,12 @@ fn bad_input_gets_a_4xx_json_error() {
         413,
         "body_too_large",
     );
-    expect_error(&post("/v1/jobs", &[b' '; 70000]), 413, "body_too_large");
+    expect_error(&post("/v1/jobs", &[b' '; 20000]), 413, "body_too_large");
+    expect_error(
+        &post("/v1/volumes/synthetic", &[b' '; 20000]),
+        413,
+        "body_too_large",
+    );
     // Raw bytes not matching dims × type: the message names the expected count.
     let r = post("/v1/volumes?dims=10,10,10&dtype=u16", &[0; 1000]);
     expect_error(&r, 400, "wrong_size");

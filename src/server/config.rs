@@ -20,9 +20,12 @@ pub struct ServeArgs {
     /// Directory of the durable store (volumes, jobs, results); created if missing.
     #[arg(long, default_value = "latticeray-data")]
     pub data: PathBuf,
-    /// Largest request body, in MiB (uploads and JSON alike).
+    /// Largest upload body, in MiB.
     #[arg(long, default_value_t = 1024)]
     pub max_body_mib: u64,
+    /// Largest JSON body (scenes, synthetic descriptions), in KiB.
+    #[arg(long, default_value_t = 1024)]
+    pub max_json_kib: u64,
     /// Jobs waiting at most; past it POST /v1/jobs answers 503 with Retry-After.
     #[arg(long, default_value_t = 256)]
     pub queue_capacity: usize,
@@ -49,6 +52,7 @@ pub struct Config {
     pub addr: SocketAddr,
     pub data_dir: PathBuf,
     pub max_body_bytes: u64,
+    pub max_json_bytes: u64,
     pub queue_capacity: usize,
     pub concurrent_jobs: usize,
     pub job_time_limit: Duration,
@@ -69,6 +73,7 @@ impl Config {
             addr: args.addr,
             data_dir: args.data.clone(),
             max_body_bytes: args.max_body_mib.saturating_mul(MIB),
+            max_json_bytes: args.max_json_kib.saturating_mul(1024),
             queue_capacity: args.queue_capacity.max(1),
             concurrent_jobs: args.concurrent_jobs.max(1),
             job_time_limit: Duration::from_secs(args.job_time_limit_s.max(1)),
@@ -85,6 +90,7 @@ impl Config {
             addr,
             data: data_dir,
             max_body_mib: 1024,
+            max_json_kib: 1024,
             queue_capacity: 256,
             concurrent_jobs: 2,
             job_time_limit_s: 600,

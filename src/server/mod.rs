@@ -20,6 +20,7 @@ mod openapi;
 mod queue;
 mod routes;
 mod runner;
+mod scene_schema;
 mod state;
 mod store;
 mod views;

@@ -7,6 +7,7 @@ use utoipa::{Modify, OpenApi};
 
 use super::error::{ErrorBody, ErrorDetail};
 use super::routes::*;
+use super::scene_schema;
 use super::store::JobStatus;
 use super::views::{Health, JobList, JobView, VolumeView};
 
@@ -34,6 +35,9 @@ use super::views::{Health, JobList, JobView, VolumeView};
 )]
 struct ApiDoc;
 
+/// The bearer token, and the scene and synthetic schemas (hand-built in `scene_schema`:
+/// their types are the pipeline's, which knows nothing of OpenAPI) as the bodies of the
+/// endpoints that take them.
 struct BearerToken;
 
 impl Modify for BearerToken {
@@ -43,6 +47,29 @@ impl Modify for BearerToken {
                 "bearer",
                 SecurityScheme::Http(HttpBuilder::new().scheme(HttpAuthScheme::Bearer).build()),
             );
+            components
+                .schemas
+                .insert(scene_schema::SCENE.into(), scene_schema::scene().into());
+            components.schemas.insert(
+                scene_schema::SYNTHETIC.into(),
+                scene_schema::synthetic().into(),
+            );
+        }
+        for (path, schema) in [
+            ("/v1/jobs", scene_schema::SCENE),
+            ("/v1/volumes/synthetic", scene_schema::SYNTHETIC),
+        ] {
+            let body = openapi
+                .paths
+                .paths
+                .get_mut(path)
+                .and_then(|item| item.post.as_mut())
+                .and_then(|op| op.request_body.as_mut());
+            if let Some(body) = body {
+                for content in body.content.values_mut() {
+                    content.schema = Some(scene_schema::schema_ref(schema));
+                }
+            }
         }
     }
 }

@@ -2,6 +2,11 @@
 //! surface are looked up by content key before they are computed, so a job on a volume
 //! already seen goes straight to rendering. Stages run through `job::pipeline`; nothing
 //! here re-implements them.
+//!
+//! This runs on a dispatcher thread; only the stages' work goes into the rayon pool. A job
+//! waiting for another to finish computing a shared stage waits here, never on a pool
+//! thread: a pool thread blocked on that lock could be the one the other job's work was
+//! stolen onto (rayon runs queued jobs while it waits), and both would wait forever.
 
 use std::cell::Cell;
 use std::collections::BTreeMap;
@@ -109,6 +114,7 @@ fn ms(t: Instant) -> f64 {
 /// Runs a scene, taking what it can from the cache; `stats.cached` names those stages.
 pub fn run_job(
     state: &AppState,
+    pool: &rayon::ThreadPool,
     scene: &Scene,
     progress: Progress<'_>,
 ) -> Result<JobOutput, RunError> {
@@ -140,7 +146,7 @@ pub fn run_job(
                 let (volume, hit) = state.cache.get_or_compute(
                     &format!("input:{}", record.id),
                     |v: &CubicVolume| v.len() * 4,
-                    || load_samples(state, record),
+                    || pool.install(|| load_samples(state, record)),
                 )?;
                 load_ms.set(ms(t));
                 load_hit.set(Some(hit));
@@ -159,7 +165,8 @@ pub fn run_job(
         &format!("lattice:{lattice_key}"),
         |e: &LatticeEntry| e.volume.grid.layout().len() * 4,
         || -> Result<LatticeEntry, RunError> {
-            let (volume, skipped) = lattice_volume(&input()?, scene)?;
+            let input = input()?;
+            let (volume, skipped) = pool.install(|| lattice_volume(&input, scene))?;
             Ok(LatticeEntry { volume, skipped })
         },
     )?;
@@ -187,8 +194,10 @@ pub fn run_job(
             band + classes
         },
         || -> Result<SurfaceEntry, RunError> {
+            let input = input()?;
             let mut skipped = BTreeMap::new();
-            let surface = build_surface(&input()?, &lattice.volume, scene, &mut skipped)?;
+            let surface =
+                pool.install(|| build_surface(&input, &lattice.volume, scene, &mut skipped))?;
             Ok(SurfaceEntry { surface, skipped })
         },
     )?;
@@ -222,5 +231,5 @@ pub fn run_job(
         skipped,
         cached,
     };
-    Ok(render_prepared(scene, prepared, start, progress)?)
+    Ok(pool.install(|| render_prepared(scene, prepared, start, progress))?)
 }

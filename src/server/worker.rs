@@ -1,5 +1,6 @@
 //! Job workers: `concurrent_jobs` dispatcher threads take ids from the queue and run each
-//! job inside one rayon pool sized to the machine (never on the async runtime's threads).
+//! job's stages in one rayon pool sized to the machine (never on the async runtime's
+//! threads).
 //! A job's progress callback publishes its progress and answers false once the job is
 //! cancelled or past its time limit; a panic fails only that job.
 
@@ -65,7 +66,8 @@ impl Outcome {
 }
 
 /// How a job's scene becomes its output: `run_job`, or another runner in tests.
-type Runner = dyn Fn(&AppState, &Scene, Progress<'_>) -> Result<JobOutput, RunError> + Sync;
+type Runner = dyn Fn(&AppState, &rayon::ThreadPool, &Scene, Progress<'_>) -> Result<JobOutput, RunError>
+    + Sync;
 
 /// Runs one job, if it is still queued (a cancelled job is skipped).
 fn execute(state: &AppState, pool: &rayon::ThreadPool, id: &str) {
@@ -98,11 +100,10 @@ fn execute_with(state: &AppState, pool: &rayon::ThreadPool, id: &str, runner: &R
         }
         true
     };
-    let result = catch_unwind(AssertUnwindSafe(|| {
-        pool.install(|| -> Result<JobOutput, RunError> {
-            let scene = Scene::from_json(&record.scene).map_err(JobError::from)?;
-            runner(state, &scene, &progress)
-        })
+    // The runner puts the stages' work into the pool; a panic there reaches this thread.
+    let result = catch_unwind(AssertUnwindSafe(|| -> Result<JobOutput, RunError> {
+        let scene = Scene::from_json(&record.scene).map_err(JobError::from)?;
+        runner(state, pool, &scene, &progress)
     }));
     let outcome = match result {
         Ok(Ok(output)) => match save_results(state, id, &output) {
@@ -209,8 +210,8 @@ mod tests {
         let (state, pool) = open(config).unwrap();
         queue_job(&state, "job_panics");
         queue_job(&state, "job_after");
-        execute_with(&state, &pool, "job_panics", &|_, _, _| {
-            panic!("boom in the renderer")
+        execute_with(&state, &pool, "job_panics", &|_, pool, _, _| {
+            pool.install(|| panic!("boom in the renderer"))
         });
         let failed = state.store.job("job_panics").unwrap().unwrap();
         assert_eq!(failed.status, JobStatus::Failed);

@@ -130,7 +130,7 @@ pub async fn submit_job(
     body: Body,
 ) -> Result<Response, ApiError> {
     let key = idempotency_key(&headers)?;
-    let text = read_text(&headers, body, state.config.max_body_bytes).await?;
+    let text = read_text(&headers, body, state.config.max_json_bytes).await?;
     let scene = Scene::from_json(&text)
         .map_err(|e| ApiError::bad_request("invalid_scene", e.to_string()))?;
     let view = blocking(&state, move |s| {

@@ -244,13 +244,13 @@ pub fn parse_synthetic(text: &str) -> Result<SyntheticSpec, ApiError> {
         (status = 400, description = "Not JSON, an unknown field or a bad value.",
             body = ErrorBody),
         (status = 401, description = "Token missing or wrong.", body = ErrorBody),
-        (status = 413, description = "Body over the limit.", body = ErrorBody)))]
+        (status = 413, description = "Body over the JSON limit.", body = ErrorBody)))]
 pub async fn create_synthetic(
     State(state): State<Arc<AppState>>,
     headers: HeaderMap,
     body: Body,
 ) -> Result<Response, ApiError> {
-    let text = read_text(&headers, body, state.config.max_body_bytes).await?;
+    let text = read_text(&headers, body, state.config.max_json_bytes).await?;
     let spec = parse_synthetic(&text)?;
     check_samples(spec.sample_count() as u64, state.config.max_volume_samples)?;
     let id = synthetic_volume_id(&spec)?;

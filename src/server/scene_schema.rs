@@ -1,0 +1,328 @@
+//! JSON Schemas of the scene (CONTRACT.md "Scene") and of a synthetic volume, for the
+//! OpenAPI document. The scene types live in `job` and `volume`, which know nothing of
+//! OpenAPI; the test below checks that every field they serialise is described here.
+
+use utoipa::openapi::schema::{
+    AdditionalProperties, ArrayBuilder, ArrayItems, ObjectBuilder, OneOfBuilder, Schema, Type,
+};
+use utoipa::openapi::{Ref, RefOr};
+
+pub const SCENE: &str = "Scene";
+pub const SYNTHETIC: &str = "Synthetic";
+
+fn of_type(t: Type, description: &str) -> ObjectBuilder {
+    ObjectBuilder::new()
+        .schema_type(t)
+        .description(Some(description))
+}
+
+fn number(description: &str) -> Schema {
+    of_type(Type::Number, description).into()
+}
+
+fn positive(description: &str) -> Schema {
+    of_type(Type::Number, description)
+        .exclusive_minimum(Some(0.0))
+        .into()
+}
+
+fn vec3(description: &str) -> Schema {
+    ArrayBuilder::new()
+        .items(of_type(Type::Number, "world units"))
+        .min_items(Some(3))
+        .max_items(Some(3))
+        .description(Some(description))
+        .into()
+}
+
+fn one_of_strings(values: &[&str], description: &str) -> Schema {
+    of_type(Type::String, description)
+        .enum_values(Some(values.iter().copied()))
+        .into()
+}
+
+/// An object that refuses unknown fields.
+fn object(description: &str, props: Vec<(&str, RefOr<Schema>)>, required: &[&str]) -> Schema {
+    let mut b = of_type(Type::Object, description)
+        .additional_properties(Some(AdditionalProperties::<Schema>::FreeForm(false)));
+    for (name, schema) in props {
+        b = b.property(name, schema);
+    }
+    for r in required {
+        b = b.required(*r);
+    }
+    b.into()
+}
+
+fn s(schema: Schema) -> RefOr<Schema> {
+    RefOr::T(schema)
+}
+
+fn items(schema: Schema) -> ArrayItems {
+    ArrayItems::RefOrSchema(Box::new(RefOr::T(schema)))
+}
+
+fn reference(name: &str) -> RefOr<Schema> {
+    RefOr::Ref(Ref::from_schema_name(name))
+}
+
+/// `{"kind": …, "size": [nx, ny, nz], …}`.
+pub fn synthetic() -> Schema {
+    let size = ArrayBuilder::new()
+        .items(of_type(Type::Integer, "samples").minimum(Some(2)))
+        .min_items(Some(3))
+        .max_items(Some(3))
+        .description(Some("cubic grid size; world box [0, n − 1] per axis"));
+    object(
+        "An analytic volume (object = value ≥ iso); parameters of other kinds are refused.",
+        vec![
+            (
+                "kind",
+                s(one_of_strings(
+                    &["sphere", "torus", "marschner_lobb", "phantom"],
+                    "the field",
+                )),
+            ),
+            ("size", s(size.into())),
+            (
+                "radius",
+                s(positive("sphere: radius (default m/3, m = min n − 1)")),
+            ),
+            (
+                "center",
+                s(vec3("sphere, torus: centre (default the box centre)")),
+            ),
+            ("major_radius", s(positive("torus: R (default m/4)"))),
+            ("minor_radius", s(positive("torus: r (default m/10)"))),
+            ("alpha", s(number("marschner_lobb: α ≥ 0 (default 0.25)"))),
+            (
+                "fm",
+                s(number("marschner_lobb: f_M in [0, 100] (default 6)")),
+            ),
+        ],
+        &["kind", "size"],
+    )
+}
+
+/// The body of `POST /v1/jobs`.
+pub fn scene() -> Schema {
+    let volume_id = of_type(Type::String, "a volume id from POST /v1/volumes")
+        .pattern(Some("^vol_[a-z0-9_]+$"));
+    let volume = OneOfBuilder::new()
+        .item(volume_id)
+        .item(object(
+            "an analytic volume, sampled directly on the lattice",
+            vec![("synthetic", reference(SYNTHETIC))],
+            &["synthetic"],
+        ))
+        .description(Some(
+            "the input; {\"file\": …} is for the command line only (400 over HTTP)",
+        ));
+    let antialias = OneOfBuilder::new()
+        .item(
+            of_type(Type::Integer, "N×N samples per pixel")
+                .minimum(Some(1))
+                .maximum(Some(8)),
+        )
+        .item(one_of_strings(
+            &["adaptive"],
+            "more samples where an edge shows",
+        ))
+        .description(Some("default 1"));
+    let side = |d: &str| -> RefOr<Schema> {
+        s(of_type(Type::Integer, d)
+            .minimum(Some(1))
+            .maximum(Some(crate::job::scene::MAX_IMAGE_SIDE))
+            .into())
+    };
+    let light = object(
+        "a directional light",
+        vec![
+            ("direction", s(vec3("from the surface towards the light"))),
+            ("intensity", s(number("default 1"))),
+        ],
+        &["direction"],
+    );
+    let outputs = ArrayBuilder::new()
+        .items(items(one_of_strings(
+            &["color", "depth", "normal"],
+            "image.png, depth.npy, normal.npy",
+        )))
+        .unique_items(true)
+        .description(Some("default [\"color\"]"));
+    object(
+        "One render job (CONTRACT.md \"Scene\"). Unknown fields are errors naming the field.",
+        vec![
+            ("volume", s(volume.into())),
+            (
+                "lattice",
+                s(object(
+                    "the lattice the volume is sampled on (default bcc, density 1)",
+                    vec![
+                        ("kind", s(one_of_strings(&["cc", "bcc", "fcc"], "lattice"))),
+                        (
+                            "density",
+                            s(positive("samples per input sample (default 1)")),
+                        ),
+                    ],
+                    &["kind"],
+                )),
+            ),
+            (
+                "iso",
+                s(number("iso-value; object = value ≥ iso (default 0.5)")),
+            ),
+            (
+                "surface",
+                s(object(
+                    "the smooth surface",
+                    vec![
+                        (
+                            "estimator",
+                            s(one_of_strings(&["moments", "gradient"], "default gradient")),
+                        ),
+                        (
+                            "offset",
+                            s(number("along the normal, world units (default 0)")),
+                        ),
+                    ],
+                    &[],
+                )),
+            ),
+            (
+                "tracer",
+                s(one_of_strings(
+                    &["line", "walk"],
+                    "default line (the paper's)",
+                )),
+            ),
+            (
+                "camera",
+                s(object(
+                    "CONTRACT.md camera",
+                    vec![
+                        ("eye", s(vec3("ray origin"))),
+                        ("target", s(vec3("looked at"))),
+                        ("up", s(vec3("default [0, 0, 1]"))),
+                        (
+                            "projection",
+                            s(one_of_strings(
+                                &["perspective", "orthographic"],
+                                "default perspective",
+                            )),
+                        ),
+                        (
+                            "fov_deg",
+                            s(positive("perspective: vertical angle (default 30)")),
+                        ),
+                        (
+                            "height",
+                            s(positive("orthographic: view height, world units")),
+                        ),
+                    ],
+                    &["eye", "target"],
+                )),
+            ),
+            (
+                "image",
+                s(object(
+                    "the frame",
+                    vec![
+                        ("width", side("pixels")),
+                        ("height", side("pixels")),
+                        ("antialias", s(antialias.into())),
+                    ],
+                    &["width", "height"],
+                )),
+            ),
+            (
+                "lights",
+                s(ArrayBuilder::new()
+                    .items(items(light))
+                    .description(Some("none = one headlight"))
+                    .into()),
+            ),
+            ("outputs", s(outputs.into())),
+            (
+                "material",
+                s(object(
+                    "Blinn–Phong material",
+                    vec![
+                        ("color", s(vec3("RGB in 0..1"))),
+                        ("ambient", s(number("weight"))),
+                        ("diffuse", s(number("weight"))),
+                        ("specular", s(number("weight"))),
+                        ("shininess", s(number("exponent"))),
+                    ],
+                    &[],
+                )),
+            ),
+            ("background", s(vec3("RGB in 0..1 (default black)"))),
+            (
+                "shadows",
+                s(of_type(Type::Boolean, "shadow rays towards each light").into()),
+            ),
+        ],
+        &["volume", "camera", "image"],
+    )
+}
+
+/// The `$ref` of a component schema.
+pub fn schema_ref(name: &str) -> RefOr<Schema> {
+    reference(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::job::Scene;
+    use serde_json::Value;
+
+    fn properties(schema: &Value) -> Vec<String> {
+        schema["properties"]
+            .as_object()
+            .map(|m| m.keys().cloned().collect())
+            .unwrap_or_default()
+    }
+
+    /// Every field the scene types serialise is described (nested objects included).
+    #[test]
+    fn schema_describes_every_scene_field() {
+        let text = r#"{"volume": {"synthetic": {"kind": "torus", "size": [8, 8, 8]}},
+            "camera": {"eye": [9, 9, 9], "target": [3, 3, 3], "projection": "orthographic",
+                       "height": 4},
+            "image": {"width": 4, "height": 4},
+            "lights": [{"direction": [0, 0, 1]}]}"#;
+        let scene = serde_json::to_value(Scene::from_json(text).unwrap()).unwrap();
+        let schema = serde_json::to_value(super::scene()).unwrap();
+        let top = properties(&schema);
+        for (key, value) in scene.as_object().unwrap() {
+            assert!(top.contains(key), "scene field `{key}` not in the schema");
+            if value.is_object() && key != "volume" {
+                let nested = properties(&schema["properties"][key]);
+                for inner in value.as_object().unwrap().keys() {
+                    assert!(nested.contains(inner), "`{key}.{inner}` not in the schema");
+                }
+            }
+        }
+        let synthetic = properties(&serde_json::to_value(super::synthetic()).unwrap());
+        for kind in [
+            r#"{"kind": "sphere", "size": [8, 8, 8]}"#,
+            r#"{"kind": "torus", "size": [8, 8, 8]}"#,
+            r#"{"kind": "marschner_lobb", "size": [8, 8, 8]}"#,
+            r#"{"kind": "phantom", "size": [8, 8, 8]}"#,
+        ] {
+            let spec = crate::volume::synthetic::SyntheticSpec::from_json(kind).unwrap();
+            for key in serde_json::to_value(spec)
+                .unwrap()
+                .as_object()
+                .unwrap()
+                .keys()
+            {
+                assert!(
+                    synthetic.contains(key),
+                    "synthetic `{key}` not in the schema"
+                );
+            }
+        }
+    }
+}
