@@ -372,6 +372,23 @@ fn bad_input_gets_a_4xx_json_error() {
         "body_too_large",
     );
     expect_error(&post("/v1/jobs", &[b' '; 20000]), 413, "body_too_large");
+    let unannounced = request_chunked(
+        addr,
+        "POST",
+        "/v1/volumes?dims=64,64,20&dtype=u16",
+        &[0; 163840],
+    );
+    expect_error(&unannounced, 413, "body_too_large");
+    let unannounced = request_chunked(addr, "POST", "/v1/jobs", &[b' '; 20000]);
+    expect_error(&unannounced, 413, "body_too_large");
+    // Within the limit, chunked uploads work like any other.
+    let ok = request_chunked(
+        addr,
+        "POST",
+        "/v1/volumes?dims=16,16,16&dtype=u8",
+        &[7; 4096],
+    );
+    assert_eq!(ok.status, 201, "{}", String::from_utf8_lossy(&ok.body));
     expect_error(
         &post("/v1/volumes/synthetic", &[b' '; 20000]),
         413,

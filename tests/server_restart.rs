@@ -17,6 +17,16 @@ fn free_port() -> SocketAddr {
     l.local_addr().expect("addr")
 }
 
+/// `latticeray healthcheck --addr ADDR` succeeds.
+fn healthcheck(addr: SocketAddr) -> bool {
+    Command::new(env!("CARGO_BIN_EXE_latticeray"))
+        .args(["healthcheck", "--addr", &addr.to_string()])
+        .stderr(Stdio::null())
+        .status()
+        .expect("latticeray healthcheck runs")
+        .success()
+}
+
 fn spawn(addr: SocketAddr, data: &Path) -> Child {
     let child = Command::new(env!("CARGO_BIN_EXE_latticeray"))
         .args(["serve", "--addr", &addr.to_string(), "--data"])
@@ -67,8 +77,10 @@ fn kill_9_during_a_job_loses_nothing() {
     assert_eq!(seen["status"], "running", "too fast to interrupt: {seen}");
     child.kill().expect("SIGKILL");
     child.wait().expect("reaped");
+    assert!(!healthcheck(addr), "nothing listens any more");
 
     let mut child = spawn(addr, &data);
+    assert!(healthcheck(addr));
     assert_eq!(get(addr, &format!("/v1/volumes/{vol}")).status, 200);
     let again = get(addr, &format!("/v1/jobs/{finished}"));
     assert_eq!(again.json()["status"], "succeeded");

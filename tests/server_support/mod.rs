@@ -80,22 +80,51 @@ pub fn request(
     headers: &[(&str, &str)],
     body: &[u8],
 ) -> Response {
+    send(addr, method, path, headers, body, false)
+}
+
+/// The same with the body in chunks of 4 KiB (no Content-Length).
+pub fn request_chunked(addr: SocketAddr, method: &str, path: &str, body: &[u8]) -> Response {
+    send(addr, method, path, &[], body, true)
+}
+
+fn send(
+    addr: SocketAddr,
+    method: &str,
+    path: &str,
+    headers: &[(&str, &str)],
+    body: &[u8],
+    chunked: bool,
+) -> Response {
     let mut stream = TcpStream::connect(addr).expect("connect");
     stream
         .set_read_timeout(Some(Duration::from_secs(60)))
         .expect("timeout");
-    let mut head = format!(
-        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\nContent-Length: {}\r\n",
-        body.len()
-    );
+    let mut head = format!("{method} {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n");
+    if chunked {
+        head.push_str("Transfer-Encoding: chunked\r\n");
+    } else {
+        head.push_str(&format!("Content-Length: {}\r\n", body.len()));
+    }
     for (k, v) in headers {
         head.push_str(&format!("{k}: {v}\r\n"));
     }
     head.push_str("\r\n");
+    let mut payload = Vec::new();
+    if chunked {
+        for chunk in body.chunks(4096) {
+            payload.extend_from_slice(format!("{:x}\r\n", chunk.len()).as_bytes());
+            payload.extend_from_slice(chunk);
+            payload.extend_from_slice(b"\r\n");
+        }
+        payload.extend_from_slice(b"0\r\n\r\n");
+    } else {
+        payload.extend_from_slice(body);
+    }
     // The server may answer (413) and close before the whole body is sent.
     let _ = stream
         .write_all(head.as_bytes())
-        .and_then(|_| stream.write_all(body));
+        .and_then(|_| stream.write_all(&payload));
     let mut raw = Vec::new();
     let mut buf = [0u8; 65536];
     loop {
