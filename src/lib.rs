@@ -3,6 +3,7 @@
 //! grids". The modules follow the pipeline and depend only on the ones before them:
 //! `lattice` → `volume` → `surface` → `render` → `job` → `server`.
 
+pub mod bench;
 pub mod job;
 pub mod lattice;
 pub mod render;

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use latticeray::bench::{BenchConfig, CellResult};
 use latticeray::job::{load_volume, run, Scene};
 use latticeray::lattice::{trace_segment, Lattice, LatticeKind, Tracer};
 use latticeray::render::write_atomic;
@@ -44,6 +45,16 @@ enum Command {
     Render {
         /// The scene JSON file.
         scene: PathBuf,
+        /// Output directory (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run time against error over lattice × samples × estimator × tracer × antialias on
+    /// four synthetic signals: DIR/results.csv, results.json and PNG plots.
+    Bench {
+        /// The smaller matrix (n = 32, 64² pixels) instead of n = 64, 128².
+        #[arg(long)]
+        quick: bool,
         /// Output directory (created if missing).
         #[arg(long)]
         out: PathBuf,
@@ -129,6 +140,65 @@ fn render(scene_path: &Path, out: &Path) -> Result<(), String> {
     Ok(())
 }
 
+fn bench(quick: bool, out: &Path) -> Result<(), String> {
+    let config = if quick {
+        BenchConfig::quick()
+    } else {
+        BenchConfig::full()
+    };
+    let mut each = |i: usize, n: usize, row: &CellResult| {
+        let error = row
+            .normal_mean_deg
+            .map_or_else(|| "-".to_string(), |e| format!("{e:.3}°"));
+        eprintln!(
+            "[{:4}/{n}] {}: {:.1} ms, normal error {error}{}",
+            i + 1,
+            row.label(),
+            row.total_ms,
+            row.failure
+                .as_deref()
+                .map(|f| format!(" (failed: {f})"))
+                .unwrap_or_default()
+        );
+    };
+    let report = latticeray::bench::run(&config, out, &mut each).map_err(|e| e.to_string())?;
+    println!(
+        "{} cells ({} failed) in {:.1} s; wrote {}/results.csv, results.json, \
+         error_vs_time.png, error_vs_samples.png",
+        report.cells.len(),
+        report.failures(),
+        report.wall_s,
+        out.display()
+    );
+    for front in &report.pareto {
+        println!("Pareto front, {}:", front.signal);
+        for c in &front.cells {
+            println!(
+                "  {:9.1} ms  {:.3}°  {}",
+                c.total_ms,
+                c.normal_mean_deg.unwrap_or(f64::NAN),
+                c.label()
+            );
+        }
+    }
+    for c in &report.lattices_vs_cc {
+        let show = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |x| format!("{x:.3}"));
+        println!(
+            "{} {} {}/cc: error ratio at equal samples {} ({} pairs), depth p95 ratio {}, \
+             samples ratio at equal error {} ({} points)",
+            c.signal,
+            c.estimator,
+            c.lattice,
+            show(c.error_ratio),
+            c.pairs,
+            show(c.depth_p95_ratio),
+            show(c.samples_ratio_at_equal_error),
+            c.equal_error_points
+        );
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -140,6 +210,7 @@ fn main() -> ExitCode {
             walk,
         } => trace(lattice, from, to, spacing, walk),
         Command::Render { scene, out } => render(&scene, &out),
+        Command::Bench { quick, out } => bench(quick, &out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
