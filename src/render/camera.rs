@@ -83,8 +83,14 @@ impl Camera {
         check_finite("eye", spec.eye)?;
         check_finite("target", spec.target)?;
         check_finite("up", spec.up)?;
-        let forward =
-            normalize(sub(spec.target, spec.eye)).ok_or(RenderError::EyeIsTarget(spec.eye))?;
+        let forward = normalize(sub(spec.target, spec.eye)).ok_or(if spec.eye == spec.target {
+            RenderError::EyeIsTarget(spec.eye)
+        } else {
+            RenderError::EyeTooFar {
+                eye: spec.eye,
+                target: spec.target,
+            }
+        })?;
         let up_parallel = RenderError::UpParallelToView {
             up: spec.up,
             forward,

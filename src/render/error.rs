@@ -16,6 +16,11 @@ pub enum RenderError {
     #[error("camera eye and target are the same point {0:?}: expected distinct points")]
     EyeIsTarget([f64; 3]),
     #[error(
+        "camera eye {eye:?} and target {target:?} are too far apart: their distance \
+         overflows; expected coordinates of magnitude below 1e150"
+    )]
+    EyeTooFar { eye: [f64; 3], target: [f64; 3] },
+    #[error(
         "camera up {up:?} is zero or parallel to the view direction {forward:?}: \
          expected an up vector that is not parallel to target − eye"
     )]
