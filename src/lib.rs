@@ -7,5 +7,6 @@ pub mod bench;
 pub mod job;
 pub mod lattice;
 pub mod render;
+pub mod stress;
 pub mod surface;
 pub mod volume;

@@ -9,6 +9,7 @@ use latticeray::bench::{BenchConfig, CellResult};
 use latticeray::job::{load_volume, run, Scene};
 use latticeray::lattice::{trace_segment, Lattice, LatticeKind, Tracer};
 use latticeray::render::write_atomic;
+use latticeray::stress::Suite;
 
 #[derive(Parser)]
 #[command(
@@ -58,6 +59,15 @@ enum Command {
         /// Output directory (created if missing).
         #[arg(long)]
         out: PathBuf,
+    },
+    /// The stress suite: edge-case scenes that must render sanely or fail clearly.
+    Stress {
+        /// Only this group: rays, eyes, volumes or camera.
+        #[arg(long)]
+        group: Option<String>,
+        /// Skip the largest image (MAX_IMAGE_SIDE², the only slow case).
+        #[arg(long)]
+        quick: bool,
     },
 }
 
@@ -199,6 +209,30 @@ fn bench(quick: bool, out: &Path) -> Result<(), String> {
     Ok(())
 }
 
+fn stress(group: Option<&str>, quick: bool) -> Result<(), String> {
+    let suite = if quick { Suite::Test } else { Suite::Full };
+    let cases = latticeray::stress::cases(suite, group);
+    if cases.is_empty() {
+        return Err("no stress cases in that group: expected rays, eyes, volumes or camera".into());
+    }
+    let start = std::time::Instant::now();
+    let outcomes = latticeray::stress::run_all(&cases, &mut |o| match &o.problem {
+        None => eprintln!("ok    {:8.1} ms  [{}] {}", o.ms, o.group, o.name),
+        Some(p) => eprintln!("FAIL  {:8.1} ms  [{}] {}: {p}", o.ms, o.group, o.name),
+    });
+    let failed = outcomes.iter().filter(|o| o.problem.is_some()).count();
+    println!(
+        "{} stress cases, {failed} failed, in {:.1} s",
+        outcomes.len(),
+        start.elapsed().as_secs_f64()
+    );
+    if failed > 0 {
+        Err(format!("{failed} stress cases failed"))
+    } else {
+        Ok(())
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -211,6 +245,7 @@ fn main() -> ExitCode {
         } => trace(lattice, from, to, spacing, walk),
         Command::Render { scene, out } => render(&scene, &out),
         Command::Bench { quick, out } => bench(quick, &out),
+        Command::Stress { group, quick } => stress(group.as_deref(), quick),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

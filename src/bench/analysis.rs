@@ -23,9 +23,11 @@ pub fn pareto_front<'a>(rows: &[&'a CellResult]) -> Vec<&'a CellResult> {
         .filter(|r| error_of(r).is_some())
         .collect();
     sorted.sort_by(|a, b| {
-        a.total_ms
-            .total_cmp(&b.total_ms)
-            .then(error_of(a).unwrap_or(0.0).total_cmp(&error_of(b).unwrap_or(0.0)))
+        a.total_ms.total_cmp(&b.total_ms).then(
+            error_of(a)
+                .unwrap_or(0.0)
+                .total_cmp(&error_of(b).unwrap_or(0.0)),
+        )
     });
     let mut best = f64::INFINITY;
     let mut front = Vec::new();
@@ -52,7 +54,9 @@ pub struct LatticeComparison {
     pub pairs: usize,
     /// Median of samples(lattice) / samples(CC) for the same error, read off the
     /// lattice's error-against-samples curve (log-log interpolation) at each CC point
-    /// inside its range. Theory for BCC on a band-limited signal: 0.71.
+    /// inside its range; only where both curves fall monotonically (else the same error
+    /// is met at several counts and the ratio means nothing). Theory for BCC on a
+    /// band-limited signal: 0.71.
     pub samples_ratio_at_equal_error: Option<f64>,
     pub equal_error_points: usize,
 }
@@ -87,6 +91,11 @@ fn samples_at_error(curve: &[(f64, f64)], error: f64) -> Option<f64> {
     })
 }
 
+/// Whether the error falls strictly with every step up in samples.
+fn falls(curve: &[(f64, f64)]) -> bool {
+    curve.windows(2).all(|w| w[1].1 < w[0].1)
+}
+
 fn curve(rows: &[&CellResult], like: &CellResult, lattice: &str) -> Vec<(f64, f64)> {
     let mut c: Vec<(f64, f64)> = rows
         .iter()
@@ -111,9 +120,9 @@ pub fn compare_with_cc(
         .collect();
     let (mut ratios, mut depth_ratios, mut sample_ratios) = (Vec::new(), Vec::new(), Vec::new());
     for cc in &base {
-        let other = rows.iter().find(|r| {
-            r.lattice == lattice && r.density == cc.density && same_settings(r, cc)
-        });
+        let other = rows
+            .iter()
+            .find(|r| r.lattice == lattice && r.density == cc.density && same_settings(r, cc));
         if let (Some(o), Some(e_cc)) = (other, error_of(cc)) {
             if let Some(e) = error_of(o) {
                 ratios.push(e / e_cc);
@@ -122,8 +131,8 @@ pub fn compare_with_cc(
                 depth_ratios.push(d / d_cc);
             }
         }
-        if let Some(e_cc) = error_of(cc) {
-            let c = curve(rows, cc, lattice);
+        let (c, c_cc) = (curve(rows, cc, lattice), curve(rows, cc, "cc"));
+        if let (Some(e_cc), true) = (error_of(cc), falls(&c) && falls(&c_cc)) {
             if let Some(s) = samples_at_error(&c, e_cc) {
                 sample_ratios.push(s / cc.samples as f64);
             }
