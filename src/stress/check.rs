@@ -88,7 +88,7 @@ pub fn check_output(output: &JobOutput, input: &VolumeInput, tol: &Tolerance) ->
             let bad = depth.iter().zip(normal).enumerate().find(|(_, (d, n))| {
                 let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
                 if d.is_finite() {
-                    !((len - 1.0).abs() < 1e-3)
+                    (len - 1.0).abs().is_nan() || (len - 1.0).abs() >= 1e-3
                 } else {
                     **n != [0.0; 3]
                 }
@@ -128,7 +128,7 @@ pub fn check_output(output: &JobOutput, input: &VolumeInput, tol: &Tolerance) ->
             ("depth_p95", e.depth_p95, tol.depth_p95),
         ];
         for (name, value, limit) in over {
-            if !(value <= limit) {
+            if value.is_nan() || value > limit {
                 problems.push(format!("{name} = {value:.4}, over the tolerance {limit}"));
             }
         }
