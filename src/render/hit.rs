@@ -165,7 +165,10 @@ impl<'a> HitFinder<'a> {
                 return true;
             }
             // At a class change, and in the band cells just inside it, look for the root.
-            if object && (!st.prev_object || s.band().slot(tp.point).is_some()) {
+            // Also in non-object band cells: the paper's line can pass a grazing surface
+            // without ever stepping into an object cell (measured on the torus at 256²:
+            // silhouette mismatch 0.89 % → 0.03 %).
+            if (object && !st.prev_object) || s.band().slot(tp.point).is_some() {
                 // The paper's line visits cells up to 0.83 a off the ray, so a candidate
                 // root is taken anywhere in the model's own reach (the object cell's model
                 // first), and kept if it lies in that cell, or else solved again with the

@@ -65,7 +65,18 @@ impl Surface {
             }
         }
         let lattice = volume.lattice;
-        let classification = Classification::from_values(&volume.grid, params.iso);
+        let mut classification = Classification::from_values(&volume.grid, params.iso);
+        if params.world_max.iter().any(|&w| w <= 0.0) {
+            // A box of zero extent along an axis (a 1×n×m volume) holds no object: the
+            // object is closed by the box (CONTRACT.md), so it has no volume to show.
+            classification = Classification::from_grid(
+                LatticeGrid::from_vec(
+                    volume.grid.layout().clone(),
+                    vec![false; volume.grid.layout().len()],
+                )
+                .expect("one flag per sample"),
+            );
+        }
         let estimator = CellEstimator {
             volume,
             source,
