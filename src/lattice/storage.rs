@@ -122,13 +122,20 @@ impl LatticeLayout {
     }
 
     /// For the points of coset `c`, where each face neighbour p + n lies: its coset and
-    /// the offset of its sub-grid coordinates (exact: p + n − first' is a multiple of the
-    /// stride). A scan over a coset's rows then finds neighbours with additions only.
+    /// the offset of its sub-grid coordinates (see `offset_steps`). A scan over a coset's
+    /// rows then finds neighbours with additions only.
     pub fn face_neighbour_steps(&self, c: usize) -> Vec<(usize, [i64; 3])> {
+        self.offset_steps(c, self.kind.faces())
+    }
+
+    /// For the points of coset `c`, where each p + d (d a lattice vector) lies: its coset
+    /// and the offset of its sub-grid coordinates (exact: p + d − first' is a multiple of
+    /// the stride).
+    pub fn offset_steps(&self, c: usize, offsets: &[[i64; 3]]) -> Vec<(usize, [i64; 3])> {
         let kind = self.kind;
         let stride = kind.coset_stride();
         let first = self.cosets[c].first;
-        kind.faces()
+        offsets
             .iter()
             .map(|n| {
                 let q = [first[0] + n[0], first[1] + n[1], first[2] + n[2]];

@@ -14,6 +14,7 @@ use super::classify::Classification;
 use super::coefficient::quantize;
 use super::estimator::{Estimate, EstimatorSource};
 use super::model::{LocalModel, ModelFit};
+use super::moments::MomentWindow;
 use super::occupancy::Occupancy;
 use super::{gradient, SurfaceError};
 use std::sync::OnceLock;
@@ -79,6 +80,10 @@ impl Surface {
         }
         let estimator = CellEstimator {
             volume,
+            moments: match source {
+                EstimatorSource::Moments(op) => Some(op.window(&volume.grid)),
+                EstimatorSource::Gradient(_) => None,
+            },
             source,
             params,
         };
@@ -210,6 +215,8 @@ fn inradius(lattice: &Lattice) -> f64 {
 /// Everything one band cell's distance needs.
 struct CellEstimator<'a> {
     volume: &'a LatticeVolume,
+    /// The moment operator over the volume, for the `moments` estimator.
+    moments: Option<MomentWindow<'a>>,
     source: &'a EstimatorSource<'a>,
     params: &'a SurfaceParams,
 }
@@ -223,7 +230,7 @@ impl CellEstimator<'_> {
                 let reach = 2.0 * self.volume.lattice.spacing() + self.params.offset.abs();
                 gradient::estimate(*field, self.volume.lattice.point_to_world(p), iso, reach)
             }
-            EstimatorSource::Moments(op) => op.estimate(&self.volume.grid, p, iso),
+            EstimatorSource::Moments(_) => self.moments.as_ref()?.estimate(p, iso),
         }
     }
 
@@ -265,50 +272,76 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
     let mut keys: Vec<BandKey> = rows
         .par_iter()
         .with_min_len(16)
-        .fold(Vec::new, |mut acc, &(c, j, k)| {
-            let coset = &cosets[c];
-            let row = coset.base + (k * coset.dims[1] + j) * coset.dims[0];
-            // The neighbour rows, or None where a neighbour row lies outside the box.
-            let neighbour_rows: Vec<Option<(usize, i64, usize)>> = steps[c]
-                .iter()
-                .map(|&(c2, d)| {
-                    let n2 = &cosets[c2];
-                    let (j2, k2) = (j as i64 + d[1], k as i64 + d[2]);
-                    let inside = (0..n2.dims[1] as i64).contains(&j2)
-                        && (0..n2.dims[2] as i64).contains(&k2);
-                    inside.then(|| {
-                        (
-                            n2.base + (k2 as usize * n2.dims[1] + j2 as usize) * n2.dims[0],
-                            d[0],
-                            n2.dims[0],
-                        )
+        .fold(
+            || (Vec::new(), Vec::new()),
+            |(mut acc, mut interior), &(c, j, k)| {
+                let coset = &cosets[c];
+                let n = coset.dims[0];
+                let row = coset.base + (k * coset.dims[1] + j) * n;
+                // The neighbour rows, or None where a neighbour row lies outside the box.
+                let neighbour_rows: Vec<Option<(usize, i64, usize)>> = steps[c]
+                    .iter()
+                    .map(|&(c2, d)| {
+                        let n2 = &cosets[c2];
+                        let (j2, k2) = (j as i64 + d[1], k as i64 + d[2]);
+                        let inside = (0..n2.dims[1] as i64).contains(&j2)
+                            && (0..n2.dims[2] as i64).contains(&k2);
+                        inside.then(|| {
+                            (
+                                n2.base + (k2 as usize * n2.dims[1] + j2 as usize) * n2.dims[0],
+                                d[0],
+                                n2.dims[0],
+                            )
+                        })
                     })
-                })
-                .collect();
-            for i in 0..coset.dims[0] {
-                if !flags[row + i] {
-                    continue;
-                }
-                let mut on_surface = false;
-                for (f, nr) in neighbour_rows.iter().enumerate() {
-                    let neighbour_object = nr.is_some_and(|(start, dx, len)| {
-                        let i2 = i as i64 + dx;
-                        (0..len as i64).contains(&i2) && flags[start + i2 as usize]
-                    });
-                    if !neighbour_object {
-                        let p = [0, 1, 2].map(|a| coset.first[a] + stride * [i, j, k][a] as i64);
-                        let n = faces[f];
-                        acc.push(pack([p[0] + n[0], p[1] + n[1], p[2] + n[2]]));
-                        on_surface = true;
+                    .collect();
+                // interior[i]: sample i and all its face neighbours are object. Whole rows
+                // are ANDed together (this vectorises); only the few samples left on the
+                // surface are looked at one by one below.
+                interior.clear();
+                interior.extend_from_slice(&flags[row..row + n]);
+                for nr in &neighbour_rows {
+                    let Some((start, dx, len)) = *nr else {
+                        interior.fill(false);
+                        break;
+                    };
+                    // i + dx must lie in [0, len).
+                    let lo = (-dx).clamp(0, n as i64) as usize;
+                    let hi = (len as i64 - dx).clamp(lo as i64, n as i64) as usize;
+                    interior[..lo].fill(false);
+                    interior[hi..].fill(false);
+                    if hi == lo {
+                        continue;
+                    }
+                    let from = (start as i64 + lo as i64 + dx) as usize;
+                    for (a, &b) in interior[lo..hi]
+                        .iter_mut()
+                        .zip(&flags[from..from + hi - lo])
+                    {
+                        *a &= b;
                     }
                 }
-                if on_surface {
+                for i in 0..n {
+                    if !flags[row + i] || interior[i] {
+                        continue;
+                    }
                     let p = [0, 1, 2].map(|a| coset.first[a] + stride * [i, j, k][a] as i64);
+                    for (f, nr) in neighbour_rows.iter().enumerate() {
+                        let neighbour_object = nr.is_some_and(|(start, dx, len)| {
+                            let i2 = i as i64 + dx;
+                            (0..len as i64).contains(&i2) && flags[start + i2 as usize]
+                        });
+                        if !neighbour_object {
+                            let m = faces[f];
+                            acc.push(pack([p[0] + m[0], p[1] + m[1], p[2] + m[2]]));
+                        }
+                    }
                     acc.push(pack(p));
                 }
-            }
-            acc
-        })
+                (acc, interior)
+            },
+        )
+        .map(|(acc, _)| acc)
         .reduce(Vec::new, |mut a, mut b| {
             a.append(&mut b);
             a

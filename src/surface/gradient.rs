@@ -38,13 +38,13 @@ pub fn estimate(field: &dyn ScalarField, x: [f64; 3], iso: f64, reach: f64) -> O
             normal: n.map(|c| -c),
         });
     }
-    // Bracket the root: f(0) = f0, and the far end of the reach on f0's side.
+    // f falls with s, so the root lies on f0's side of 0, within `far`. The bracket
+    // [lo, hi] starts as [0, far] without evaluating f(far): Newton usually lands inside
+    // and finds the sign change itself, and f(far) is read only when a step would leave
+    // the bracket (then it also tells whether the surface is within reach at all).
     let far = reach.copysign(f0);
-    let (f_far, _, _) = value_at(field, x, n, far, iso);
-    if f_far.signum() == f0.signum() {
-        return None;
-    }
     let (mut lo, mut f_lo, mut hi): (f64, f64, f64) = (0.0, f0, far);
+    let mut far_checked = false;
     let mut s = (f0 / m0).clamp(lo.min(hi), lo.max(hi));
     // The coefficient resolves a/127; a thousandth of the reach is far below that.
     let tolerance = 1e-4 * reach;
@@ -53,6 +53,7 @@ pub fn estimate(field: &dyn ScalarField, x: [f64; 3], iso: f64, reach: f64) -> O
         let (f, d, gs) = value_at(field, x, n, s, iso);
         g = gs;
         if f == 0.0 {
+            far_checked = true;
             break;
         }
         if f.signum() == f_lo.signum() {
@@ -60,17 +61,38 @@ pub fn estimate(field: &dyn ScalarField, x: [f64; 3], iso: f64, reach: f64) -> O
             f_lo = f;
         } else {
             hi = s;
+            far_checked = true;
         }
         let newton = s - f / d;
         let inside = d < 0.0 && (newton - lo) * (newton - hi) < 0.0;
+        if !inside && !far_checked {
+            let (f_far, _, _) = value_at(field, x, n, far, iso);
+            if f_far.signum() == f0.signum() {
+                return None;
+            }
+            far_checked = true;
+        }
         let next = if inside { newton } else { 0.5 * (lo + hi) };
         let step = next - s;
         s = next;
-        if step.abs() < tolerance {
+        // Newton converges quadratically: a step this small leaves an error far below
+        // the tolerance, so the point it predicts needs no further evaluation.
+        // |f| ≤ tolerance·|f'| there: that is the root, whether or not a sign change was
+        // seen (from one side Newton need not cross it).
+        if inside && step.abs() < tolerance {
+            far_checked = true;
             break;
         }
     }
-    // The gradient of the last evaluation, within the tolerance of the root.
+    if !far_checked {
+        // Iterations ran out without a root or a sign change: only a bracket says there is
+        // one.
+        let (f_far, _, _) = value_at(field, x, n, far, iso);
+        if f_far.signum() == f0.signum() {
+            return None;
+        }
+    }
+    // The gradient of the last evaluation, within a step of the root.
     let m = norm(g);
     let normal = if m > FLAT {
         g.map(|c| -c / m)

@@ -31,10 +31,22 @@ struct Tap {
     w: f64,
 }
 
+/// The ten moment weights of a tap: w·(1, x, y, z, xx, xy, xz, yy, yz, zz).
+type Basis = [f64; 10];
+
+fn basis(t: &Tap) -> Basis {
+    let [x, y, z] = t.x;
+    [1.0, x, y, z, x * x, x * y, x * z, y * y, y * z, z * z].map(|b| b * t.w)
+}
+
 /// The operator for one lattice: window taps, the discrete moment ratio and the bias table.
 #[derive(Debug, Clone)]
 pub struct MomentOperator {
     taps: Vec<Tap>,
+    /// `basis` of each tap, in tap order.
+    bases: Vec<Basis>,
+    /// The largest |offset| component of the taps, lattice units.
+    reach: i64,
     radius: f64,
     ratio: f64,
     /// (operator l, true l), sorted by the operator's l.
@@ -86,6 +98,8 @@ impl MomentOperator {
         let s0: f64 = taps.iter().map(|t| t.w).sum();
         let s2: f64 = taps.iter().map(|t| t.w * t.x[0] * t.x[0]).sum();
         let mut op = MomentOperator {
+            bases: taps.iter().map(basis).collect(),
+            reach,
             taps,
             radius,
             ratio: s0 / s2,
@@ -127,22 +141,7 @@ impl MomentOperator {
     }
 
     fn moments(&self, value: impl Fn(&Tap) -> f64) -> Moments {
-        let mut m = Moments {
-            m0: 0.0,
-            m1: [0.0; 3],
-            m2: [[0.0; 3]; 3],
-        };
-        for tap in &self.taps {
-            let f = value(tap) * tap.w;
-            m.m0 += f;
-            for a in 0..3 {
-                m.m1[a] += f * tap.x[a];
-                for b in a..3 {
-                    m.m2[a][b] += f * tap.x[a] * tap.x[b];
-                }
-            }
-        }
-        m
+        moments_of(self.taps.iter().map(value), &self.bases)
     }
 
     /// The operator's l and the unit normal n (towards the brighter side), or None for a
@@ -182,35 +181,108 @@ impl MomentOperator {
         Some(a.1 + f * (b.1 - a.1))
     }
 
-    /// The estimate at lattice point p of `values`. Samples outside the box read as a value
-    /// as far below iso as the window's brightest sample is above it (the box border closes
-    /// the object).
-    pub fn estimate(&self, values: &LatticeGrid<f32>, p: [i64; 3], iso: f64) -> Option<Estimate> {
+    /// The operator over one grid of values: each tap's place in storage, per coset, so a
+    /// window wholly inside the box reads its samples by one addition each.
+    pub fn window<'a>(&'a self, values: &'a LatticeGrid<f32>) -> MomentWindow<'a> {
         let layout = values.layout();
-        let data = values.data();
-        let at = |tap: &Tap| {
-            let q = [
-                p[0] + tap.offset[0],
-                p[1] + tap.offset[1],
-                p[2] + tap.offset[2],
-            ];
-            layout.index(q).map(|i| data[i] as f64)
-        };
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for tap in &self.taps {
-            if let Some(v) = at(tap) {
-                lo = lo.min(v);
-                hi = hi.max(v);
-            }
+        let offsets: Vec<[i64; 3]> = self.taps.iter().map(|t| t.offset).collect();
+        let steps = (0..layout.cosets().len())
+            .map(|c| {
+                layout
+                    .offset_steps(c, &offsets)
+                    .into_iter()
+                    .map(|(c2, d)| {
+                        let n = layout.cosets()[c2].dims;
+                        let delta = (d[2] * n[1] as i64 + d[1]) * n[0] as i64 + d[0];
+                        (c2, delta as isize)
+                    })
+                    .collect()
+            })
+            .collect();
+        MomentWindow {
+            op: self,
+            values,
+            steps,
         }
-        let outside = lo.min(2.0 * iso - hi);
-        let m = self.moments(|tap| at(tap).unwrap_or(outside));
-        let (l, n) = self.edge(&m)?;
-        let l = self.corrected(l)?;
+    }
+}
+
+/// A `MomentOperator` over one grid of values (see `MomentOperator::window`).
+pub struct MomentWindow<'a> {
+    op: &'a MomentOperator,
+    values: &'a LatticeGrid<f32>,
+    /// Per coset of the centre: per tap, the coset it falls in and its storage offset from
+    /// that coset's point at the centre's sub-grid coordinates.
+    steps: Vec<Vec<(usize, isize)>>,
+}
+
+impl MomentWindow<'_> {
+    /// The estimate at lattice point p. Samples outside the box read as a value as far
+    /// below iso as the window's brightest sample is above it (the box border closes the
+    /// object).
+    pub fn estimate(&self, p: [i64; 3], iso: f64) -> Option<Estimate> {
+        let op = self.op;
+        let layout = self.values.layout();
+        let data = self.values.data();
+        let r = op.reach;
+        let (lo, hi) = (layout.lo(), layout.hi());
+        let interior = (0..3).all(|a| lo[a] <= p[a] - r && p[a] + r <= hi[a]);
+        let m = match layout.index(p) {
+            Some(i) if interior => {
+                // Each tap's coset holds the point at the centre's sub-grid coordinates
+                // (the window is inside the box), so its index is that point's plus a
+                // constant.
+                let c = layout.kind().coset_of(p);
+                let cosets = layout.cosets();
+                let local = i - cosets[c].base;
+                let (x, rest) = (local % cosets[c].dims[0], local / cosets[c].dims[0]);
+                let (y, z) = (rest % cosets[c].dims[1], rest / cosets[c].dims[1]);
+                // At most four cosets (FCC); no allocation per cell.
+                let mut origin = [0usize; 4];
+                for (o, q) in origin.iter_mut().zip(cosets) {
+                    *o = q.base + (z * q.dims[1] + y) * q.dims[0] + x;
+                }
+                let values = self.steps[c]
+                    .iter()
+                    .map(|&(c2, d)| data[(origin[c2] as isize + d) as usize] as f64);
+                moments_of(values, &op.bases)
+            }
+            _ => {
+                let at = |tap: &Tap| {
+                    let q = [0, 1, 2].map(|a| p[a] + tap.offset[a]);
+                    layout.index(q).map(|i| data[i] as f64)
+                };
+                let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                for v in op.taps.iter().filter_map(at) {
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                }
+                let outside = lo.min(2.0 * iso - hi);
+                op.moments(|tap| at(tap).unwrap_or(outside))
+            }
+        };
+        let (l, n) = op.edge(&m)?;
+        let l = op.corrected(l)?;
         Some(Estimate {
-            distance: -l * self.radius,
+            distance: -l * op.radius,
             normal: n.map(|c| -c),
         })
+    }
+}
+
+/// The moments of a window from its tap values and bases, in tap order.
+fn moments_of(values: impl Iterator<Item = f64>, bases: &[Basis]) -> Moments {
+    let mut acc = [0.0f64; 10];
+    for (v, b) in values.zip(bases) {
+        for (a, w) in acc.iter_mut().zip(b) {
+            *a += v * w;
+        }
+    }
+    let [m0, x, y, z, xx, xy, xz, yy, yz, zz] = acc;
+    Moments {
+        m0,
+        m1: [x, y, z],
+        m2: [[xx, xy, xz], [0.0, yy, yz], [0.0, 0.0, zz]],
     }
 }
 

@@ -4,14 +4,17 @@
 /// The four weights of coefficients i−1, i, i+1, i+2 at position i + t, t ∈ [0, 1].
 #[inline]
 pub fn weights(t: f64) -> [f64; 4] {
+    // Multiplying by 1/6 instead of dividing: a division per weight was a fifth of the
+    // cost of a tap, and the results differ only in the last bit.
+    const SIXTH: f64 = 1.0 / 6.0;
     let s = 1.0 - t;
     let t2 = t * t;
     let t3 = t2 * t;
     [
-        s * s * s / 6.0,
-        (4.0 - 6.0 * t2 + 3.0 * t3) / 6.0,
-        (1.0 + 3.0 * t + 3.0 * t2 - 3.0 * t3) / 6.0,
-        t3 / 6.0,
+        s * s * s * SIXTH,
+        (4.0 - 6.0 * t2 + 3.0 * t3) * SIXTH,
+        (1.0 + 3.0 * t + 3.0 * t2 - 3.0 * t3) * SIXTH,
+        t3 * SIXTH,
     ]
 }
 
@@ -71,7 +74,13 @@ impl Tap {
         let dw = derivative_weights(t);
         Tap {
             cell: i as usize,
-            index: [0, 1, 2, 3].map(|q| mirror(i - 1 + q as i64, n)),
+            index: if i >= 1 && i + 2 < n as i64 {
+                // Interior: no folding, so no divisions (this runs 3× per spline evaluation).
+                let i = i as usize;
+                [i - 1, i, i + 1, i + 2]
+            } else {
+                [0, 1, 2, 3].map(|q| mirror(i - 1 + q as i64, n))
+            },
             w: w.map(|x| x as f32),
             dw: dw.map(|x| (x * derivative_scale) as f32),
         }

@@ -141,12 +141,17 @@ impl BSpline {
             for r in 0..4 {
                 let (ky, wy, dy) = (t[1].index[r], t[1].w[r] as f64, t[1].dw[r] as f64);
                 let row = &self.coefficients[(kz * ny + ky) * nx..];
-                let (mut line, mut dline) = (0.0f64, 0.0f64);
+                // The four x taps in f32 lanes (a sum of four products loses ~1e-7 of the
+                // row's magnitude); the sixteen rows are combined in f64.
+                let c = t[0].index.map(|i| row[i]);
+                let mut lane = [0.0f32; 4];
+                let mut dlane = [0.0f32; 4];
                 for s in 0..4 {
-                    let c = row[t[0].index[s]] as f64;
-                    line += t[0].w[s] as f64 * c;
-                    dline += t[0].dw[s] as f64 * c;
+                    lane[s] = t[0].w[s] * c[s];
+                    dlane[s] = t[0].dw[s] * c[s];
                 }
+                let line = ((lane[0] + lane[1]) + (lane[2] + lane[3])) as f64;
+                let dline = ((dlane[0] + dlane[1]) + (dlane[2] + dlane[3])) as f64;
                 v += wz * wy * line;
                 gx += wz * wy * dline;
                 gy += wz * dy * line;
