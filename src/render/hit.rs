@@ -150,11 +150,15 @@ impl<'a> HitFinder<'a> {
         st: &mut ScanState,
     ) -> bool {
         let s = self.surface;
+        // Band cells whose model was solved for this ray at the previous step without a
+        // root: at the next step the same cell comes back as `prev`, and solving it again
+        // would give the same answer.
+        let mut unsolved: Option<[i64; 3]> = None;
         for tp in trace {
             if st.prev.is_some() {
                 st.steps += 1;
             }
-            let object = s.is_object(tp.point);
+            let (object, band) = s.object_and_band(tp.point);
             if object && st.prev.is_none() && eye_inside {
                 // The eye is inside the object: it sees the inside of the surface at once.
                 st.hit = Some(SurfaceHit {
@@ -168,13 +172,17 @@ impl<'a> HitFinder<'a> {
             // Also in non-object band cells: the paper's line can pass a grazing surface
             // without ever stepping into an object cell (measured on the torus at 256²:
             // silhouette mismatch 0.89 % → 0.03 %).
-            if (object && !st.prev_object) || s.band().slot(tp.point).is_some() {
+            let mut solved = None;
+            if (object && !st.prev_object) || band {
                 // The paper's line visits cells up to 0.83 a off the ray, so a candidate
                 // root is taken anywhere in the model's own reach (the object cell's model
                 // first), and kept if it lies in that cell, or else solved again with the
                 // model of the cell that holds it.
                 let lattice = s.lattice();
                 for c in std::iter::once(tp.point).chain(st.prev) {
+                    if unsolved == Some(c) {
+                        continue;
+                    }
                     let Some(first) = self.root_in_cell(c, origin, dir, SEARCH_RADIUS) else {
                         continue;
                     };
@@ -189,7 +197,9 @@ impl<'a> HitFinder<'a> {
                         return true;
                     }
                 }
+                solved = Some(tp.point);
             }
+            unsolved = solved;
             st.prev = Some(tp.point);
             st.prev_object = object;
         }

@@ -5,7 +5,7 @@
 //! output does not depend on the number of threads.
 
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::lattice::Tracer;
 use crate::surface::Surface;
@@ -52,13 +52,27 @@ pub struct RenderStats {
 /// A progress sink: told the fraction done, answers whether to go on.
 pub type Progress<'a> = &'a (dyn Fn(f64) -> bool + Sync);
 
-#[derive(Default)]
-struct Counters {
-    rays: AtomicU64,
-    steps: AtomicU64,
-    steps_max: AtomicU64,
-    missed_box: AtomicU64,
-    empty_blocks: AtomicU64,
+/// What one tile's rays cost. Counted per tile and summed afterwards: shared atomic
+/// counters bounced their cache line between the cores on every ray (a fifth of the
+/// frame's time in `perf`).
+#[derive(Default, Clone, Copy)]
+struct Tally {
+    rays: u64,
+    steps: u64,
+    steps_max: u64,
+    missed_box: u64,
+    empty_blocks: u64,
+}
+
+impl Tally {
+    fn add(mut self, o: Tally) -> Tally {
+        self.rays += o.rays;
+        self.steps += o.steps;
+        self.steps_max = self.steps_max.max(o.steps_max);
+        self.missed_box += o.missed_box;
+        self.empty_blocks += o.empty_blocks;
+        self
+    }
 }
 
 struct Caster<'a> {
@@ -67,27 +81,31 @@ struct Caster<'a> {
     opts: &'a RenderOptions<'a>,
     /// How far a shadow ray starts off the surface: one cube side, past the hit's own cell.
     shadow_offset: f64,
-    counters: Counters,
 }
 
 impl Caster<'_> {
-    fn trace(&self, origin: [f64; 3], dir: [f64; 3]) -> Result<Option<SurfaceHit>, RenderError> {
+    fn trace(
+        &self,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        tally: &mut Tally,
+    ) -> Result<Option<SurfaceHit>, RenderError> {
         let r = self.finder.first_hit(origin, dir, 0.0, f64::INFINITY)?;
-        self.counters.rays.fetch_add(1, Ordering::Relaxed);
-        self.counters.steps.fetch_add(r.steps, Ordering::Relaxed);
-        self.counters
-            .steps_max
-            .fetch_max(r.steps, Ordering::Relaxed);
-        let c = &self.counters;
-        c.missed_box
-            .fetch_add(r.missed_box as u64, Ordering::Relaxed);
-        c.empty_blocks.fetch_add(r.empty_blocks, Ordering::Relaxed);
+        tally.rays += 1;
+        tally.steps += r.steps;
+        tally.steps_max = tally.steps_max.max(r.steps);
+        tally.missed_box += r.missed_box as u64;
+        tally.empty_blocks += r.empty_blocks;
         Ok(r.hit)
     }
 
     /// The colour seen along a ray, and its hit.
-    fn sample(&self, ray: &Ray) -> Result<([f32; 3], Option<SurfaceHit>), RenderError> {
-        let Some(hit) = self.trace(ray.origin, ray.direction)? else {
+    fn sample(
+        &self,
+        ray: &Ray,
+        tally: &mut Tally,
+    ) -> Result<([f32; 3], Option<SurfaceHit>), RenderError> {
+        let Some(hit) = self.trace(ray.origin, ray.direction, tally)? else {
             return Ok((self.opts.background.map(|c| c as f32), None));
         };
         let view = ray.direction.map(|c| -c);
@@ -102,7 +120,7 @@ impl Caster<'_> {
                     return 1.0;
                 }
                 let o = [0, 1, 2].map(|a| hit.point[a] + hit.normal[a] * self.shadow_offset);
-                match self.trace(o, light.direction) {
+                match self.trace(o, light.direction, tally) {
                     Ok(Some(_)) => 0.0,
                     Ok(None) => 1.0,
                     Err(e) => {
@@ -119,11 +137,17 @@ impl Caster<'_> {
     }
 
     /// The averaged colour of pixel (i, j) over n×n samples, and whether any sample hit.
-    fn supersample(&self, i: u32, j: u32, n: u32) -> Result<([u8; 3], bool), RenderError> {
+    fn supersample(
+        &self,
+        i: u32,
+        j: u32,
+        n: u32,
+        tally: &mut Tally,
+    ) -> Result<([u8; 3], bool), RenderError> {
         let mut sum = [0.0f32; 3];
         let mut any = false;
         for [x, y] in sample_positions(i, j, n) {
-            let (c, hit) = self.sample(&self.camera.ray_at(x, y))?;
+            let (c, hit) = self.sample(&self.camera.ray_at(x, y), tally)?;
             any |= hit.is_some();
             for a in 0..3 {
                 sum[a] += c[a];
@@ -150,7 +174,6 @@ pub fn render(
         camera,
         opts,
         shadow_offset: surface.lattice().spacing(),
-        counters: Counters::default(),
     };
     let grid = match opts.antialias {
         Antialias::Grid(n) => n.max(1),
@@ -176,22 +199,23 @@ pub fn render(
     let tiles_x = w.div_ceil(TILE);
     let tiles_y = h.div_ceil(TILE);
     let tiles = (tiles_x * tiles_y) as usize;
-    let tile_pixels: Vec<Vec<CentrePixel>> = (0..tiles)
+    let tile_pixels: Vec<(Vec<CentrePixel>, Tally)> = (0..tiles)
         .into_par_iter()
         .map(|t| {
             let (tx, ty) = (t as u32 % tiles_x, t as u32 / tiles_x);
+            let mut tally = Tally::default();
             let mut out = Vec::with_capacity((TILE * TILE) as usize);
             for j in ty * TILE..((ty + 1) * TILE).min(h) {
                 for i in tx * TILE..((tx + 1) * TILE).min(w) {
                     // With supersampling the centre ray only feeds the buffers (and the
                     // adaptive pass): skip it when nothing needs it.
                     let pixel = if grid > 1 && !centre_needed {
-                        let (color, any) = caster.supersample(i, j, grid)?;
+                        let (color, any) = caster.supersample(i, j, grid, &mut tally)?;
                         (color, None, any)
                     } else {
-                        let (c, hit) = caster.sample(&camera.pixel_ray(i, j))?;
+                        let (c, hit) = caster.sample(&camera.pixel_ray(i, j), &mut tally)?;
                         let (color, any) = if grid > 1 {
-                            caster.supersample(i, j, grid)?
+                            caster.supersample(i, j, grid, &mut tally)?
                         } else {
                             (to_rgb8(c), false)
                         };
@@ -201,11 +225,13 @@ pub fn render(
                 }
             }
             report(done.fetch_add(1, Ordering::Relaxed) + 1)?;
-            Ok(out)
+            Ok((out, tally))
         })
         .collect::<Result<_, RenderError>>()?;
     let mut pixels: Vec<CentrePixel> = vec![([0; 3], None, false); (w * h) as usize];
-    for (t, tile) in tile_pixels.into_iter().enumerate() {
+    let mut tally = Tally::default();
+    for (t, (tile, tile_tally)) in tile_pixels.into_iter().enumerate() {
+        tally = tally.add(tile_tally);
         let (tx, ty) = (t as u32 % tiles_x, t as u32 / tiles_x);
         let mut it = tile.into_iter();
         for j in ty * TILE..((ty + 1) * TILE).min(h) {
@@ -226,18 +252,21 @@ pub fn render(
             })
             .collect();
         let flags = needs_refinement(w, h, &first, &Default::default())?;
-        let refined: Vec<(usize, [u8; 3])> = flags
+        let refined: Vec<(usize, [u8; 3], Tally)> = flags
             .par_iter()
             .enumerate()
             .filter(|(_, &f)| f)
             .map(|(k, _)| {
                 let (i, j) = ((k % w as usize) as u32, (k / w as usize) as u32);
-                Ok((k, caster.supersample(i, j, ADAPTIVE_N)?.0))
+                let mut t = Tally::default();
+                let (color, _) = caster.supersample(i, j, ADAPTIVE_N, &mut t)?;
+                Ok((k, color, t))
             })
             .collect::<Result<_, RenderError>>()?;
         supersampled = refined.len() as u64;
-        for (k, c) in refined {
+        for (k, c, t) in refined {
             pixels[k].0 = c;
+            tally = tally.add(t);
         }
         report(2 * tile_count as usize)?;
     }
@@ -255,15 +284,14 @@ pub fn render(
         let buf = hit.map(|h| (h.t as f32, h.normal.map(|c| c as f32)));
         frame.set(i, j, *color, buf)?;
     }
-    let c = &caster.counters;
     let stats = RenderStats {
-        rays: c.rays.load(Ordering::Relaxed),
-        steps_total: c.steps.load(Ordering::Relaxed),
-        steps_max: c.steps_max.load(Ordering::Relaxed),
+        rays: tally.rays,
+        steps_total: tally.steps,
+        steps_max: tally.steps_max,
         hits,
         supersampled,
-        missed_box: c.missed_box.load(Ordering::Relaxed),
-        empty_blocks: c.empty_blocks.load(Ordering::Relaxed),
+        missed_box: tally.missed_box,
+        empty_blocks: tally.empty_blocks,
     };
     Ok((frame, stats))
 }

@@ -1,13 +1,20 @@
 //! The smooth surface's storage: only the band cells (every cell touching an object
 //! surface face, on either side, including cells just outside the lattice box), each with
-//! its int8 coefficient, found in O(1) through a hash of the packed lattice point.
+//! its int8 coefficient, found in O(1) through a two-level grid of bricks.
 //!
-//! Memory per band cell: 8 bytes of key and 4 of slot in the table (at its load factor of
-//! at most 7/8, about 14 bytes) plus 8 bytes of key and 1 of coefficient in the arrays:
-//! about 23 bytes (`SurfaceBand::bytes` counts it).
+//! The band's bounding box is cut into bricks of 4 cube sides. A brick table (4 bytes per
+//! brick) names each brick holding band cells, and such a brick has a slot table with one
+//! u32 per lattice point in it (64 per coset: CC 64, BCC 128, FCC 256). A look-up is two
+//! loads, and cells are numbered brick by brick, so the rays of one tile, which meet the
+//! same few bricks, find their cells, coefficients and models close together. A hash of
+//! the packed points did the same in O(1) too, but its probes missed the cache on every
+//! step (a third of the frame's time in `perf`).
+//!
+//! Memory per band cell: 8 bytes of key and 1 of coefficient, plus the slot tables of the
+//! bricks it shares with its neighbours (`SurfaceBand::bytes` counts it; about 20 bytes a
+//! cell in all on the paper's case).
 
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
+use crate::lattice::LatticeKind;
 
 use super::coefficient::dequantize;
 
@@ -37,51 +44,96 @@ pub fn packable(p: [i64; 3]) -> bool {
     p.iter().all(|&c| (-AXIS_OFFSET..AXIS_OFFSET).contains(&c))
 }
 
-/// Fibonacci hashing of the packed key: the keys are dense and structured, one multiply
-/// spreads them, and SipHash would cost more than the look-up it serves.
-#[derive(Default, Clone, Copy)]
-pub struct KeyHasher(u64);
+/// Brick side in cube sides: 4³ points per coset.
+const BRICK_CUBES: i64 = 4;
+/// Points per coset in a brick.
+const PER_COSET: usize = (BRICK_CUBES * BRICK_CUBES * BRICK_CUBES) as usize;
+/// A slot or brick that holds nothing.
+const NONE: u32 = u32::MAX;
 
-impl Hasher for KeyHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.0 = (self.0 ^ b as u64).wrapping_mul(0x100000001b3);
-        }
-    }
-    fn write_u64(&mut self, k: u64) {
-        let h = k.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        self.0 = h ^ (h >> 29);
-    }
-}
-
-type KeyMap = HashMap<BandKey, u32, BuildHasherDefault<KeyHasher>>;
-
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct SurfaceBand {
+    kind: LatticeKind,
     keys: Vec<BandKey>,
     coeffs: Vec<i8>,
-    slots: KeyMap,
+    /// log2 of the coset stride (0 for CC, 1 for BCC and FCC).
+    shift: u32,
+    /// The brick grid: lowest corner (lattice units, a multiple of the brick side) and
+    /// size in bricks.
+    origin: [i64; 3],
+    dims: [usize; 3],
+    /// Per brick, its ordinal among the bricks holding band cells, or NONE.
+    bricks: Vec<u32>,
+    /// Per occupied brick, `points_per_brick` slots (NONE for a point not in the band).
+    slots: Vec<u32>,
 }
 
 impl SurfaceBand {
-    /// A band from (point, coefficient) pairs with distinct points.
-    pub fn new(cells: Vec<(BandKey, i8)>) -> Self {
-        let mut slots = KeyMap::with_capacity_and_hasher(cells.len(), Default::default());
-        let mut keys = Vec::with_capacity(cells.len());
-        let mut coeffs = Vec::with_capacity(cells.len());
-        for (i, (k, c)) in cells.into_iter().enumerate() {
-            slots.insert(k, i as u32);
-            keys.push(k);
-            coeffs.push(c);
+    /// A band from (point, coefficient) pairs with distinct points of a `kind` lattice.
+    pub fn new(kind: LatticeKind, mut cells: Vec<(BandKey, i8)>) -> Self {
+        let shift = kind.coset_stride().trailing_zeros();
+        let side = BRICK_CUBES << shift;
+        let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
+        for &(k, _) in &cells {
+            let p = unpack(k);
+            for a in 0..3 {
+                lo[a] = lo[a].min(p[a]);
+                hi[a] = hi[a].max(p[a]);
+            }
         }
-        SurfaceBand {
-            keys,
-            coeffs,
-            slots,
+        if cells.is_empty() {
+            (lo, hi) = ([0; 3], [0; 3]);
         }
+        let origin = lo.map(|c| c.div_euclid(side) * side);
+        let dims = [0, 1, 2].map(|a| ((hi[a] - origin[a]) / side + 1) as usize);
+        let mut band = SurfaceBand {
+            kind,
+            keys: Vec::with_capacity(cells.len()),
+            coeffs: Vec::with_capacity(cells.len()),
+            shift,
+            origin,
+            dims,
+            bricks: vec![NONE; dims[0] * dims[1] * dims[2]],
+            slots: Vec::new(),
+        };
+        // Brick by brick, each brick's points in their slot-table order.
+        cells.sort_unstable_by_key(|&(k, _)| band.place(unpack(k)));
+        let per_brick = band.points_per_brick();
+        for (k, c) in cells {
+            let (brick, local) = band.place(unpack(k));
+            if band.bricks[brick] == NONE {
+                band.bricks[brick] = (band.slots.len() / per_brick) as u32;
+                band.slots.resize(band.slots.len() + per_brick, NONE);
+            }
+            let base = band.bricks[brick] as usize * per_brick;
+            band.slots[base + local] = band.keys.len() as u32;
+            band.keys.push(k);
+            band.coeffs.push(c);
+        }
+        band
+    }
+
+    fn points_per_brick(&self) -> usize {
+        PER_COSET * self.kind.cosets().len()
+    }
+
+    /// The brick of lattice point p (inside the grid) and p's place in its slot table:
+    /// coset, then the coset's 4³ points x fastest.
+    #[inline]
+    fn place(&self, p: [i64; 3]) -> (usize, usize) {
+        let side = BRICK_CUBES << self.shift;
+        let r = [0, 1, 2].map(|a| p[a] - self.origin[a]);
+        let b = r.map(|c| (c / side) as usize);
+        let brick = (b[2] * self.dims[1] + b[1]) * self.dims[0] + b[0];
+        let l = r.map(|c| ((c % side) >> self.shift) as usize);
+        // The coset from the parities (BCC: x; FCC: x and y; CC: one coset).
+        let coset = match self.kind {
+            LatticeKind::Cc => 0,
+            LatticeKind::Bcc => (r[0] & 1) as usize,
+            LatticeKind::Fcc => (((r[0] & 1) << 1) | (r[1] & 1)) as usize,
+        };
+        let n = BRICK_CUBES as usize;
+        (brick, coset * PER_COSET + (l[2] * n + l[1]) * n + l[0])
     }
 
     pub fn len(&self) -> usize {
@@ -95,10 +147,21 @@ impl SurfaceBand {
     /// The slot of lattice point p, if it is a band cell.
     #[inline]
     pub fn slot(&self, p: [i64; 3]) -> Option<usize> {
-        if !packable(p) {
+        let side = BRICK_CUBES << self.shift;
+        let inside = (0..3).all(|a| {
+            let r = p[a] - self.origin[a];
+            r >= 0 && r < self.dims[a] as i64 * side
+        });
+        if !inside || !self.kind.contains(p) {
             return None;
         }
-        self.slots.get(&pack(p)).map(|&s| s as usize)
+        let (brick, local) = self.place(p);
+        let ordinal = self.bricks[brick];
+        if ordinal == NONE {
+            return None;
+        }
+        let slot = self.slots[ordinal as usize * self.points_per_brick() + local];
+        (slot != NONE).then_some(slot as usize)
     }
 
     /// The raw coefficient of lattice point p, if it is a band cell.
@@ -129,9 +192,11 @@ impl SurfaceBand {
         self.keys.iter().map(|&k| unpack(k))
     }
 
-    /// Bytes held: the arrays plus the hash table (keys, slots and one control byte per
-    /// bucket).
+    /// Bytes held: the arrays plus the brick and slot tables.
     pub fn bytes(&self) -> usize {
-        self.keys.capacity() * 8 + self.coeffs.capacity() + self.slots.capacity() * (8 + 4 + 1)
+        self.keys.capacity() * 8
+            + self.coeffs.capacity()
+            + self.bricks.capacity() * 4
+            + self.slots.capacity() * 4
     }
 }

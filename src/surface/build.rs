@@ -10,7 +10,7 @@ use crate::lattice::{Lattice, LatticeGrid};
 use crate::volume::LatticeVolume;
 
 use super::band::{pack, packable, unpack, BandKey, SurfaceBand};
-use super::classify::Classification;
+use super::classify::{Classification, BAND, OBJECT};
 use super::coefficient::quantize;
 use super::estimator::{Estimate, EstimatorSource};
 use super::model::{LocalModel, ModelFit};
@@ -117,7 +117,7 @@ impl Surface {
 
     fn from_distances(
         lattice: Lattice,
-        classification: Classification,
+        mut classification: Classification,
         keys: &[BandKey],
         distances: &[Option<f64>],
         offset: f64,
@@ -135,7 +135,8 @@ impl Surface {
                 (k, quantize(d / a))
             })
             .collect();
-        let band = SurfaceBand::new(cells);
+        let band = SurfaceBand::new(lattice.kind, cells);
+        classification.mark_band(band.points());
         Surface {
             lattice,
             classification,
@@ -164,6 +165,16 @@ impl Surface {
     #[inline]
     pub fn is_object(&self, p: [i64; 3]) -> bool {
         self.classification.is_object(p)
+    }
+
+    /// Whether lattice point p is an object sample, and whether it is a band cell: one
+    /// load inside the box, a band look-up outside it (band cells just outside the box).
+    #[inline]
+    pub fn object_and_band(&self, p: [i64; 3]) -> (bool, bool) {
+        match self.classification.flags_at(p) {
+            Some(f) => (f & OBJECT != 0, f & BAND != 0),
+            None => (false, self.band.slot(p).is_some()),
+        }
     }
 
     /// Band cell p's signed distance to the boundary in world units (positive inside).
@@ -195,10 +206,7 @@ impl Surface {
     /// classification.
     pub fn bytes(&self) -> (usize, usize) {
         let models = self.models.capacity() * std::mem::size_of::<OnceLock<Option<LocalModel>>>();
-        (
-            self.band.bytes() + models,
-            self.classification.grid().bytes(),
-        )
+        (self.band.bytes() + models, self.classification.bytes())
     }
 }
 
@@ -252,9 +260,8 @@ impl CellEstimator<'_> {
 /// neighbours by offsets within the cosets' grids (see `face_neighbour_steps`): most
 /// samples are interior, and this keeps their 6 to 14 tests to a load and a compare each.
 fn band_keys(classification: &Classification) -> Vec<BandKey> {
-    let grid = classification.grid();
-    let layout = grid.layout();
-    let flags = grid.data();
+    let layout = classification.layout();
+    let flags = classification.flags();
     let faces = layout.kind().faces();
     let stride = layout.kind().coset_stride();
     let cosets = layout.cosets();
@@ -299,17 +306,18 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
                 // are ANDed together (this vectorises); only the few samples left on the
                 // surface are looked at one by one below.
                 interior.clear();
-                interior.extend_from_slice(&flags[row..row + n]);
+                // 0 or 1: ANDed with a neighbour's flags it keeps just the object bit.
+                interior.extend(flags[row..row + n].iter().map(|f| f & OBJECT));
                 for nr in &neighbour_rows {
                     let Some((start, dx, len)) = *nr else {
-                        interior.fill(false);
+                        interior.fill(0);
                         break;
                     };
                     // i + dx must lie in [0, len).
                     let lo = (-dx).clamp(0, n as i64) as usize;
                     let hi = (len as i64 - dx).clamp(lo as i64, n as i64) as usize;
-                    interior[..lo].fill(false);
-                    interior[hi..].fill(false);
+                    interior[..lo].fill(0);
+                    interior[hi..].fill(0);
                     if hi == lo {
                         continue;
                     }
@@ -322,14 +330,15 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
                     }
                 }
                 for i in 0..n {
-                    if !flags[row + i] || interior[i] {
+                    if flags[row + i] & OBJECT == 0 || interior[i] != 0 {
                         continue;
                     }
                     let p = [0, 1, 2].map(|a| coset.first[a] + stride * [i, j, k][a] as i64);
                     for (f, nr) in neighbour_rows.iter().enumerate() {
                         let neighbour_object = nr.is_some_and(|(start, dx, len)| {
                             let i2 = i as i64 + dx;
-                            (0..len as i64).contains(&i2) && flags[start + i2 as usize]
+                            (0..len as i64).contains(&i2)
+                                && flags[start + i2 as usize] & OBJECT != 0
                         });
                         if !neighbour_object {
                             let m = faces[f];
@@ -392,7 +401,11 @@ fn reclassify(
             Some((i, d + offset >= 0.0))
         })
         .collect();
-    let mut flags = classification.grid().data().to_vec();
+    let mut flags: Vec<bool> = classification
+        .flags()
+        .iter()
+        .map(|f| f & OBJECT != 0)
+        .collect();
     for (i, inside) in classes {
         flags[i] = inside;
     }

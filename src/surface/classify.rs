@@ -1,11 +1,17 @@
 use crate::lattice::{LatticeGrid, LatticeLayout};
 
+/// The object bit of a sample's flags: value ≥ iso.
+pub const OBJECT: u8 = 1;
+/// The band bit: the sample's cell touches an object surface face (set by the surface).
+pub const BAND: u8 = 2;
+
 /// Object membership of every lattice sample: object = value ≥ iso. Points outside the
 /// lattice box are non-object (CONTRACT.md: an object touching the border is closed by it).
-/// One byte per sample, so the tracer's test is one load.
+/// One byte per sample holding the object bit and the band bit, so the tracer learns both
+/// with one load.
 #[derive(Debug, Clone)]
 pub struct Classification {
-    grid: LatticeGrid<bool>,
+    grid: LatticeGrid<u8>,
 }
 
 impl Classification {
@@ -15,32 +21,63 @@ impl Classification {
             .data()
             .par_iter()
             .with_min_len(1 << 14)
-            .map(|&v| v as f64 >= iso)
+            .map(|&v| (v as f64 >= iso) as u8)
             .collect();
         let grid = LatticeGrid::from_vec(values.layout().clone(), flags)
             .expect("one flag per sample by construction");
         Classification { grid }
     }
 
+    /// A classification from object flags.
     pub fn from_grid(grid: LatticeGrid<bool>) -> Self {
-        Classification { grid }
+        let layout = grid.layout().clone();
+        let flags = grid.data().iter().map(|&b| b as u8).collect();
+        Classification {
+            grid: LatticeGrid::from_vec(layout, flags).expect("one flag per sample"),
+        }
     }
 
     pub fn layout(&self) -> &LatticeLayout {
         self.grid.layout()
     }
 
-    pub fn grid(&self) -> &LatticeGrid<bool> {
-        &self.grid
+    /// Each sample's flags (`OBJECT`, `BAND`), in storage order.
+    pub fn flags(&self) -> &[u8] {
+        self.grid.data()
+    }
+
+    /// Bytes held: one per sample.
+    pub fn bytes(&self) -> usize {
+        self.grid.bytes()
     }
 
     /// Whether lattice point p is an object sample (false outside the box).
     #[inline]
     pub fn is_object(&self, p: [i64; 3]) -> bool {
-        self.grid.get(p).copied().unwrap_or(false)
+        self.grid.get(p).is_some_and(|&f| f & OBJECT != 0)
+    }
+
+    /// The flags of lattice point p, None outside the box.
+    #[inline]
+    pub fn flags_at(&self, p: [i64; 3]) -> Option<u8> {
+        self.grid.get(p).copied()
+    }
+
+    /// Sets the band bit of every given point inside the box (and clears it elsewhere).
+    pub fn mark_band(&mut self, points: impl Iterator<Item = [i64; 3]>) {
+        let layout = self.grid.layout().clone();
+        let data = self.grid.data_mut();
+        for f in data.iter_mut() {
+            *f &= !BAND;
+        }
+        for p in points {
+            if let Some(i) = layout.index(p) {
+                data[i] |= BAND;
+            }
+        }
     }
 
     pub fn object_count(&self) -> usize {
-        self.grid.data().iter().filter(|&&b| b).count()
+        self.flags().iter().filter(|&&f| f & OBJECT != 0).count()
     }
 }
