@@ -115,8 +115,10 @@ impl LatticeKind {
     pub fn contains(self, p: [i64; 3]) -> bool {
         match self {
             LatticeKind::Cc => true,
-            LatticeKind::Bcc => (p[0] - p[1]) % 2 == 0 && (p[1] - p[2]) % 2 == 0,
-            LatticeKind::Fcc => (p[0] + p[1] + p[2]) % 2 == 0,
+            // Parities by masks: `% 2` on signed integers costs more and this runs per
+            // tracer step.
+            LatticeKind::Bcc => (p[0] ^ p[1]) & 1 == 0 && (p[1] ^ p[2]) & 1 == 0,
+            LatticeKind::Fcc => (p[0] ^ p[1] ^ p[2]) & 1 == 0,
         }
     }
 

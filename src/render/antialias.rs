@@ -13,7 +13,6 @@ use std::fmt;
 use serde::de::{self, Visitor};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use super::vec3::dot;
 use super::RenderError;
 
 /// Largest N for N×N supersampling.
@@ -140,15 +139,6 @@ fn jitter(i: u32, j: u32, s: u32) -> (f64, f64) {
     (x, y)
 }
 
-/// What the first (centre-ray) pass saw in one pixel.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CentreSample {
-    /// Distance to the first hit along the unit ray, or `None` for a miss.
-    pub depth: Option<f64>,
-    /// Unit outward normal at the hit (ignored for a miss).
-    pub normal: [f64; 3],
-}
-
 /// When two neighbouring centre samples are too different to share one sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EdgeThresholds {
@@ -169,35 +159,49 @@ impl Default for EdgeThresholds {
 
 /// Which pixels of a W×H first pass (row-major, j from the top) need supersampling: those
 /// where one of the 8 neighbours differs in hit/miss, depth (relative jump) or normal.
+/// The first pass is the frame's own buffers: the centre ray's depth (+inf for a miss) and
+/// unit normal per pixel.
 pub fn needs_refinement(
     width: u32,
     height: u32,
-    first: &[CentreSample],
+    depth: &[f32],
+    normal: &[[f32; 3]],
     thresholds: &EdgeThresholds,
 ) -> Result<Vec<bool>, RenderError> {
     let (w, h) = (width as usize, height as usize);
-    if first.len() != w * h {
-        return Err(RenderError::BufferSize {
-            buffer: "first-pass",
-            got: first.len(),
-            expected: w * h,
-            width,
-            height,
-        });
+    for (buffer, got) in [
+        ("first-pass depth", depth.len()),
+        ("first-pass normal", normal.len()),
+    ] {
+        if got != w * h {
+            return Err(RenderError::BufferSize {
+                buffer,
+                got,
+                expected: w * h,
+                width,
+                height,
+            });
+        }
     }
     let cos_max = thresholds.normal_deg.to_radians().cos();
-    let differ = |a: &CentreSample, b: &CentreSample| match (a.depth, b.depth) {
-        (None, None) => false,
-        (Some(_), None) | (None, Some(_)) => true,
-        (Some(da), Some(db)) => {
-            (da - db).abs() > thresholds.relative_depth * da.min(db)
-                || dot(a.normal, b.normal) < cos_max
+    let differ = |a: usize, b: usize| {
+        let (da, db) = (depth[a] as f64, depth[b] as f64);
+        match (da.is_finite(), db.is_finite()) {
+            (false, false) => false,
+            (true, false) | (false, true) => true,
+            (true, true) => {
+                let (na, nb) = (normal[a], normal[b]);
+                let cos = na[0] as f64 * nb[0] as f64
+                    + na[1] as f64 * nb[1] as f64
+                    + na[2] as f64 * nb[2] as f64;
+                (da - db).abs() > thresholds.relative_depth * da.min(db) || cos < cos_max
+            }
         }
     };
     let mut flags = vec![false; w * h];
     for y in 0..h {
         for x in 0..w {
-            let here = &first[y * w + x];
+            let here = y * w + x;
             // Each unordered pair is compared once, from the pixel that comes first, and
             // marks both pixels: the edge runs between them.
             for (dx, dy) in [(1isize, 0isize), (-1, 1), (0, 1), (1, 1)] {
@@ -206,7 +210,7 @@ pub fn needs_refinement(
                     continue;
                 }
                 let k = ny as usize * w + nx as usize;
-                if differ(here, &first[k]) {
+                if differ(here, k) {
                     flags[y * w + x] = true;
                     flags[k] = true;
                 }
@@ -276,22 +280,21 @@ mod tests {
         assert_ne!(a, b);
     }
 
-    fn miss() -> CentreSample {
-        CentreSample {
-            depth: None,
-            normal: [0.0; 3],
-        }
+    /// A first-pass pixel: depth (+inf for a miss) and normal.
+    type Centre = (f32, [f32; 3]);
+
+    fn miss() -> Centre {
+        (f32::INFINITY, [0.0; 3])
     }
 
-    fn hit(depth: f64, normal: [f64; 3]) -> CentreSample {
-        CentreSample {
-            depth: Some(depth),
-            normal,
-        }
+    fn hit(depth: f32, normal: [f32; 3]) -> Centre {
+        (depth, normal)
     }
 
-    fn flagged(w: u32, h: u32, first: &[CentreSample]) -> Vec<usize> {
-        let f = needs_refinement(w, h, first, &EdgeThresholds::default()).unwrap();
+    fn flagged(w: u32, h: u32, first: &[Centre]) -> Vec<usize> {
+        let depth: Vec<f32> = first.iter().map(|c| c.0).collect();
+        let normal: Vec<[f32; 3]> = first.iter().map(|c| c.1).collect();
+        let f = needs_refinement(w, h, &depth, &normal, &EdgeThresholds::default()).unwrap();
         f.iter()
             .enumerate()
             .filter(|(_, &b)| b)
@@ -317,11 +320,11 @@ mod tests {
         first[0] = hit(10.0, z);
         assert_eq!(flagged(3, 3, &first), vec![0, 1, 3, 4]);
         // Depth: 1 % is smooth, 5 % is an edge (threshold 2 %).
-        let row = |d: f64| vec![hit(10.0, z), hit(d, z)];
+        let row = |d: f32| vec![hit(10.0, z), hit(d, z)];
         assert!(flagged(2, 1, &row(10.1)).is_empty());
         assert_eq!(flagged(2, 1, &row(10.5)), vec![0, 1]);
         // Normals: 10° is smooth, 30° is a crease (threshold 20°).
-        let tilt = |deg: f64| {
+        let tilt = |deg: f32| {
             let a = deg.to_radians();
             vec![hit(10.0, z), hit(10.0, [a.sin(), 0.0, a.cos()])]
         };
@@ -331,9 +334,16 @@ mod tests {
 
     #[test]
     fn wrong_buffer_size_is_an_error() {
-        let err = needs_refinement(3, 3, &[miss(); 8], &EdgeThresholds::default())
-            .unwrap_err()
-            .to_string();
+        let normal = [[0.0f32; 3]; 9];
+        let err = needs_refinement(
+            3,
+            3,
+            &[f32::INFINITY; 8],
+            &normal,
+            &EdgeThresholds::default(),
+        )
+        .unwrap_err()
+        .to_string();
         assert!(
             err.contains("8 entries") && err.contains("expected 9"),
             "{err}"

@@ -12,7 +12,7 @@ pub mod raycast;
 pub mod shading;
 pub mod vec3;
 
-pub use antialias::{Antialias, CentreSample, EdgeThresholds};
+pub use antialias::{Antialias, EdgeThresholds};
 pub use atomic::write_atomic;
 pub use camera::{Camera, CameraSpec, Projection, Ray};
 pub use error::RenderError;

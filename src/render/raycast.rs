@@ -5,12 +5,11 @@
 //! output does not depend on the number of threads.
 
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::lattice::Tracer;
 use crate::surface::Surface;
 
-use super::antialias::{needs_refinement, sample_positions, Antialias, CentreSample, ADAPTIVE_N};
+use super::antialias::{needs_refinement, sample_positions, Antialias, ADAPTIVE_N};
 use super::camera::{Camera, Ray};
 use super::hit::{HitFinder, SurfaceHit};
 use super::shading::{shade_shadowed, to_rgb8, Lights, Material};
@@ -158,9 +157,50 @@ impl Caster<'_> {
     }
 }
 
-/// One pixel of the first pass: its colour, the centre ray's hit (when traced), and
-/// whether any of its rays hit.
-type CentrePixel = ([u8; 3], Option<SurfaceHit>, bool);
+/// One tile's pixels in row-major order within the tile: colours, the centre ray's
+/// (depth, normal) where the frame keeps them, and what its rays cost.
+struct TileOut {
+    colors: Vec<[u8; 3]>,
+    centre: Vec<Option<(f32, [f32; 3])>>,
+    /// Pixels with a ray that hit.
+    hits: u64,
+    tally: Tally,
+}
+
+impl Caster<'_> {
+    /// The pixels (i, j) of tile (tx, ty), row by row.
+    fn tile(&self, tx: u32, ty: u32, grid: u32, keep_centre: bool) -> Result<TileOut, RenderError> {
+        let (w, h) = (self.camera.width(), self.camera.height());
+        let mut out = TileOut {
+            colors: Vec::with_capacity((TILE * TILE) as usize),
+            centre: Vec::new(),
+            hits: 0,
+            tally: Tally::default(),
+        };
+        for j in ty * TILE..((ty + 1) * TILE).min(h) {
+            for i in tx * TILE..((tx + 1) * TILE).min(w) {
+                // With supersampling the centre ray only feeds the buffers (and the
+                // adaptive pass): skip it when nothing needs it.
+                let (color, any) = if grid > 1 && !keep_centre {
+                    self.supersample(i, j, grid, &mut out.tally)?
+                } else {
+                    let (c, hit) = self.sample(&self.camera.pixel_ray(i, j), &mut out.tally)?;
+                    out.centre
+                        .push(hit.map(|h| (h.t as f32, h.normal.map(|c| c as f32))));
+                    if grid > 1 {
+                        let (color, any) = self.supersample(i, j, grid, &mut out.tally)?;
+                        (color, any || hit.is_some())
+                    } else {
+                        (to_rgb8(c), hit.is_some())
+                    }
+                };
+                out.colors.push(color);
+                out.hits += any as u64;
+            }
+        }
+        Ok(out)
+    }
+}
 
 pub fn render(
     surface: &Surface,
@@ -179,79 +219,59 @@ pub fn render(
         Antialias::Grid(n) => n.max(1),
         Antialias::Adaptive => 1,
     };
-    let centre_needed = opts.depth || opts.normal;
-    let done = AtomicUsize::new(0);
-    let tile_count = (w.div_ceil(TILE) * h.div_ceil(TILE)) as f64;
-    let passes = if opts.antialias == Antialias::Adaptive {
-        2.0
-    } else {
-        1.0
-    };
-    let report = |tiles: usize| -> Result<(), RenderError> {
-        if progress(tiles as f64 / (tile_count * passes)) {
+    let adaptive = opts.antialias == Antialias::Adaptive;
+    // The adaptive pass reads the centre rays' depth and normal from the frame's buffers;
+    // they are dropped again at the end when the scene did not ask for them.
+    let keep_centre = opts.depth || opts.normal || adaptive;
+    let background = to_rgb8(opts.background.map(|c| c as f32));
+    let mut frame = Frame::new(
+        w,
+        h,
+        background,
+        opts.depth || adaptive,
+        opts.normal || adaptive,
+    )?;
+    let tiles_x = w.div_ceil(TILE);
+    let tiles_y = h.div_ceil(TILE);
+    let passes = if adaptive { 2 } else { 1 };
+    let report = |done: u32| -> Result<(), RenderError> {
+        if progress(done as f64 / (tiles_y * passes) as f64) {
             Ok(())
         } else {
             Err(RenderError::Cancelled)
         }
     };
+    let mut tally = Tally::default();
+    let mut hits = 0;
     // Square tiles rather than rows: neighbouring rays touch the same band cells and
-    // models, so a tile's rays find them in cache.
-    let tiles_x = w.div_ceil(TILE);
-    let tiles_y = h.div_ceil(TILE);
-    let tiles = (tiles_x * tiles_y) as usize;
-    let tile_pixels: Vec<(Vec<CentrePixel>, Tally)> = (0..tiles)
-        .into_par_iter()
-        .map(|t| {
-            let (tx, ty) = (t as u32 % tiles_x, t as u32 / tiles_x);
-            let mut tally = Tally::default();
-            let mut out = Vec::with_capacity((TILE * TILE) as usize);
+    // models, so a tile's rays find them in cache. One strip of tiles at a time is
+    // rendered in parallel and written into the frame, so nothing but the frame grows
+    // with the image (per-pixel hit records for the whole frame took 9.5 GB at 8192²).
+    for ty in 0..tiles_y {
+        let strip: Vec<TileOut> = (0..tiles_x)
+            .into_par_iter()
+            .map(|tx| caster.tile(tx, ty, grid, keep_centre))
+            .collect::<Result<_, RenderError>>()?;
+        for (tx, tile) in (0..tiles_x).zip(strip) {
+            tally = tally.add(tile.tally);
+            hits += tile.hits;
+            let mut k = 0;
             for j in ty * TILE..((ty + 1) * TILE).min(h) {
                 for i in tx * TILE..((tx + 1) * TILE).min(w) {
-                    // With supersampling the centre ray only feeds the buffers (and the
-                    // adaptive pass): skip it when nothing needs it.
-                    let pixel = if grid > 1 && !centre_needed {
-                        let (color, any) = caster.supersample(i, j, grid, &mut tally)?;
-                        (color, None, any)
-                    } else {
-                        let (c, hit) = caster.sample(&camera.pixel_ray(i, j), &mut tally)?;
-                        let (color, any) = if grid > 1 {
-                            caster.supersample(i, j, grid, &mut tally)?
-                        } else {
-                            (to_rgb8(c), false)
-                        };
-                        (color, hit, any || hit.is_some())
-                    };
-                    out.push(pixel);
-                }
-            }
-            report(done.fetch_add(1, Ordering::Relaxed) + 1)?;
-            Ok((out, tally))
-        })
-        .collect::<Result<_, RenderError>>()?;
-    let mut pixels: Vec<CentrePixel> = vec![([0; 3], None, false); (w * h) as usize];
-    let mut tally = Tally::default();
-    for (t, (tile, tile_tally)) in tile_pixels.into_iter().enumerate() {
-        tally = tally.add(tile_tally);
-        let (tx, ty) = (t as u32 % tiles_x, t as u32 / tiles_x);
-        let mut it = tile.into_iter();
-        for j in ty * TILE..((ty + 1) * TILE).min(h) {
-            for i in tx * TILE..((tx + 1) * TILE).min(w) {
-                if let Some(p) = it.next() {
-                    pixels[(j * w + i) as usize] = p;
+                    let centre = tile.centre.get(k).copied().flatten();
+                    frame.set(i, j, tile.colors[k], centre)?;
+                    k += 1;
                 }
             }
         }
+        report(ty + 1)?;
     }
-    let mut supersampled = if grid > 1 { pixels.len() as u64 } else { 0 };
-    if opts.antialias == Antialias::Adaptive {
-        let first: Vec<CentreSample> = pixels
-            .iter()
-            .map(|(_, hit, _)| CentreSample {
-                depth: hit.map(|h| h.t),
-                normal: hit.map_or([0.0; 3], |h| h.normal),
-            })
-            .collect();
-        let flags = needs_refinement(w, h, &first, &Default::default())?;
+    let mut supersampled = if grid > 1 { w as u64 * h as u64 } else { 0 };
+    if adaptive {
+        let (Some(depth), Some(normal)) = (&frame.depth, &frame.normal) else {
+            unreachable!("the adaptive pass keeps both buffers");
+        };
+        let flags = needs_refinement(w, h, depth, normal, &Default::default())?;
         let refined: Vec<(usize, [u8; 3], Tally)> = flags
             .par_iter()
             .enumerate()
@@ -265,24 +285,16 @@ pub fn render(
             .collect::<Result<_, RenderError>>()?;
         supersampled = refined.len() as u64;
         for (k, c, t) in refined {
-            pixels[k].0 = c;
+            frame.color[k] = c;
             tally = tally.add(t);
         }
-        report(2 * tile_count as usize)?;
-    }
-    let mut frame = Frame::new(
-        w,
-        h,
-        to_rgb8(opts.background.map(|c| c as f32)),
-        opts.depth,
-        opts.normal,
-    )?;
-    let mut hits = 0;
-    for (k, (color, hit, any)) in pixels.iter().enumerate() {
-        let (i, j) = ((k % w as usize) as u32, (k / w as usize) as u32);
-        hits += *any as u64;
-        let buf = hit.map(|h| (h.t as f32, h.normal.map(|c| c as f32)));
-        frame.set(i, j, *color, buf)?;
+        report(2 * tiles_y)?;
+        if !opts.depth {
+            frame.depth = None;
+        }
+        if !opts.normal {
+            frame.normal = None;
+        }
     }
     let stats = RenderStats {
         rays: tally.rays,

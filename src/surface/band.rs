@@ -46,6 +46,10 @@ pub fn packable(p: [i64; 3]) -> bool {
 
 /// Brick side in cube sides: 4³ points per coset.
 const BRICK_CUBES: i64 = 4;
+const _: () = assert!(
+    BRICK_CUBES.count_ones() == 1,
+    "the brick side is a power of two"
+);
 /// Points per coset in a brick.
 const PER_COSET: usize = (BRICK_CUBES * BRICK_CUBES * BRICK_CUBES) as usize;
 /// A slot or brick that holds nothing.
@@ -70,7 +74,7 @@ pub struct SurfaceBand {
 
 impl SurfaceBand {
     /// A band from (point, coefficient) pairs with distinct points of a `kind` lattice.
-    pub fn new(kind: LatticeKind, mut cells: Vec<(BandKey, i8)>) -> Self {
+    pub fn new(kind: LatticeKind, cells: Vec<(BandKey, i8)>) -> Self {
         let shift = kind.coset_stride().trailing_zeros();
         let side = BRICK_CUBES << shift;
         let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
@@ -96,11 +100,20 @@ impl SurfaceBand {
             bricks: vec![NONE; dims[0] * dims[1] * dims[2]],
             slots: Vec::new(),
         };
-        // Brick by brick, each brick's points in their slot-table order.
-        cells.sort_unstable_by_key(|&(k, _)| band.place(unpack(k)));
+        // Brick by brick, each brick's points in their slot-table order (the sort key
+        // computed once per cell, not per comparison).
+        let mut placed: Vec<((usize, usize), BandKey, i8)> = cells
+            .into_iter()
+            .map(|(k, c)| {
+                let place = band
+                    .place(unpack(k))
+                    .expect("every band point is in the grid");
+                (place, k, c)
+            })
+            .collect();
+        placed.sort_unstable_by_key(|&(place, _, _)| place);
         let per_brick = band.points_per_brick();
-        for (k, c) in cells {
-            let (brick, local) = band.place(unpack(k));
+        for ((brick, local), k, c) in placed {
             if band.bricks[brick] == NONE {
                 band.bricks[brick] = (band.slots.len() / per_brick) as u32;
                 band.slots.resize(band.slots.len() + per_brick, NONE);
@@ -117,23 +130,33 @@ impl SurfaceBand {
         PER_COSET * self.kind.cosets().len()
     }
 
-    /// The brick of lattice point p (inside the grid) and p's place in its slot table:
-    /// coset, then the coset's 4³ points x fastest.
+    /// The brick of lattice point p and p's place in its slot table (coset, then the
+    /// coset's 4³ points x fastest), or None when p lies outside the brick grid or is not
+    /// a lattice point. The brick side is a power of two (4 or 8 lattice units), so this is
+    /// shifts and masks: it runs on every tracer step near the surface and some sixty
+    /// times per model fit.
     #[inline]
-    fn place(&self, p: [i64; 3]) -> (usize, usize) {
-        let side = BRICK_CUBES << self.shift;
-        let r = [0, 1, 2].map(|a| p[a] - self.origin[a]);
-        let b = r.map(|c| (c / side) as usize);
-        let brick = (b[2] * self.dims[1] + b[1]) * self.dims[0] + b[0];
-        let l = r.map(|c| ((c % side) >> self.shift) as usize);
-        // The coset from the parities (BCC: x; FCC: x and y; CC: one coset).
+    fn place(&self, p: [i64; 3]) -> Option<(usize, usize)> {
+        let log_side = BRICK_CUBES.trailing_zeros() + self.shift;
+        let r = [0, 1, 2].map(|a| (p[a] - self.origin[a]) as u64);
+        // A negative offset wraps to a huge one: one unsigned compare per axis.
+        let b = r.map(|c| (c >> log_side) as usize);
+        if b[0] >= self.dims[0] || b[1] >= self.dims[1] || b[2] >= self.dims[2] {
+            return None;
+        }
+        // The coset from the parities (the grid origin is even, so r has p's parities).
         let coset = match self.kind {
             LatticeKind::Cc => 0,
+            LatticeKind::Bcc if ((r[0] ^ r[1]) | (r[1] ^ r[2])) & 1 != 0 => return None,
             LatticeKind::Bcc => (r[0] & 1) as usize,
+            LatticeKind::Fcc if (r[0] ^ r[1] ^ r[2]) & 1 != 0 => return None,
             LatticeKind::Fcc => (((r[0] & 1) << 1) | (r[1] & 1)) as usize,
         };
+        let mask = (1u64 << log_side) - 1;
+        let l = r.map(|c| ((c & mask) >> self.shift) as usize);
+        let brick = (b[2] * self.dims[1] + b[1]) * self.dims[0] + b[0];
         let n = BRICK_CUBES as usize;
-        (brick, coset * PER_COSET + (l[2] * n + l[1]) * n + l[0])
+        Some((brick, coset * PER_COSET + (l[2] * n + l[1]) * n + l[0]))
     }
 
     pub fn len(&self) -> usize {
@@ -147,15 +170,7 @@ impl SurfaceBand {
     /// The slot of lattice point p, if it is a band cell.
     #[inline]
     pub fn slot(&self, p: [i64; 3]) -> Option<usize> {
-        let side = BRICK_CUBES << self.shift;
-        let inside = (0..3).all(|a| {
-            let r = p[a] - self.origin[a];
-            r >= 0 && r < self.dims[a] as i64 * side
-        });
-        if !inside || !self.kind.contains(p) {
-            return None;
-        }
-        let (brick, local) = self.place(p);
+        let (brick, local) = self.place(p)?;
         let ordinal = self.bricks[brick];
         if ordinal == NONE {
             return None;
