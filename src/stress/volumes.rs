@@ -179,12 +179,12 @@ fn known_limitation(kind: LatticeKind, estimator: &str, name: &str) -> Option<&'
         // the zero-size box the contract says is all there is.
         return Some("BCC/FCC render outside a zero-size box");
     }
-    if estimator == "moments" && name.starts_with("distance field") {
-        // The moment operator finds no edge in a linear ramp: the object vanishes.
-        return Some("moments render nothing on a distance field");
-    }
-    if estimator == "moments" && name == "2×2×2 all object" && kind != LatticeKind::Bcc {
-        return Some("moments render nothing of an all-object 2×2×2 box on CC/FCC");
+    if estimator == "moments" && name == "2×2×2 all object" && kind == LatticeKind::Fcc {
+        // FCC puts the box's four samples all on its border: each has coefficient 0
+        // (it lies on the surface) amid negative neighbours, so every local model peaks
+        // at 0 in its cell centre and no ray finds a crossing. (The gradient estimator
+        // sees a flat field there and falls back to +½ cube side.)
+        return Some("moments on FCC: no object sample off the border of a 2×2×2 box");
     }
     None
 }

@@ -250,8 +250,17 @@ impl CellEstimator<'_> {
         let to_box = (0..3)
             .map(|a| x[a].min(w[a] - x[a]))
             .fold(f64::INFINITY, f64::min);
-        let d = self.estimate(p)?.distance;
-        Some(d.min(to_box))
+        let d = self.estimate(p)?.distance.min(to_box);
+        // The sign follows the classification (value ≥ iso is inside): an estimate that
+        // puts an object sample outside its own surface (a sample on the box border of an
+        // all-object volume, seen by a window that is half outside) would leave its cell
+        // without a zero crossing. Such a sample lies on the surface.
+        let object = self
+            .volume
+            .grid
+            .get(p)
+            .is_some_and(|&v| v as f64 >= self.params.iso);
+        Some(if object { d.max(0.0) } else { d.min(0.0) })
     }
 }
 

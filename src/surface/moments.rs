@@ -21,6 +21,15 @@
 use crate::lattice::{Lattice, LatticeGrid};
 
 use super::estimator::Estimate;
+use super::solve::solve_spd;
+
+/// Between these shares of the window's variance explained by a quadratic, the estimate
+/// passes from the step edge to the quadratic's iso crossing (see `MomentOperator::choose`):
+/// a centred step gives about 0.7, a planar tanh edge as wide as the window up to 0.999
+/// (where the step model with its bias table, built from such edges, is better), a ramp
+/// or a distance field all but 1.
+const SMOOTH_FROM: f64 = 0.995;
+const SMOOTH_TO: f64 = 0.9999;
 
 /// One lattice point of the window: its offset (lattice units), its position scaled by
 /// 1/R (world), and its weight.
@@ -49,6 +58,11 @@ pub struct MomentOperator {
     reach: i64,
     radius: f64,
     ratio: f64,
+    /// Σw of the window.
+    s0: f64,
+    /// The inverse of the window's Gram matrix of the ten `Basis` monomials: it turns the
+    /// moments into the window's weighted least-squares quadratic.
+    gram_inverse: [[f64; 10]; 10],
     /// (operator l, true l), sorted by the operator's l.
     table: Vec<(f64, f64)>,
 }
@@ -58,6 +72,8 @@ struct Moments {
     m0: f64,
     m1: [f64; 3],
     m2: [[f64; 3]; 3],
+    /// Σ w·v²: with M0 and M1 it says how much of the window a linear field explains.
+    sq: f64,
 }
 
 impl MomentOperator {
@@ -103,8 +119,11 @@ impl MomentOperator {
             taps,
             radius,
             ratio: s0 / s2,
+            s0,
+            gram_inverse: [[0.0; 10]; 10],
             table: Vec::new(),
         };
+        op.gram_inverse = gram_inverse(&op.taps);
         op.table = op.bias_table(edge_width);
         op
     }
@@ -261,28 +280,146 @@ impl MomentWindow<'_> {
                 op.moments(|tap| at(tap).unwrap_or(outside))
             }
         };
-        let (l, n) = op.edge(&m)?;
-        let l = op.corrected(l)?;
-        Some(Estimate {
-            distance: -l * op.radius,
-            normal: n.map(|c| -c),
+        op.choose(&m, iso)
+    }
+}
+
+impl MomentOperator {
+    /// The step edge (the paper's operator) or, where a smooth field explains the window,
+    /// the iso crossing of the window's least-squares quadratic. A step model puts the
+    /// edge of any linear ramp at the window's centre whatever the iso value (its l is 0):
+    /// on distance fields, and on edges much wider than the window (finely resampled CT),
+    /// it found no surface at all.
+    fn choose(&self, m: &Moments, iso: f64) -> Option<Estimate> {
+        let step = self.edge(m).and_then(|(l, n)| {
+            Some(Estimate {
+                distance: -self.corrected(l)? * self.radius,
+                normal: n.map(|c| -c),
+            })
+        });
+        // Blended by how smooth the window is, so that neighbouring cells on either side
+        // of the threshold do not disagree (their normals come from these distances).
+        let smooth = self
+            .smooth_crossing(m, iso)
+            .map(|(e, share)| {
+                let t = ((share - SMOOTH_FROM) / (SMOOTH_TO - SMOOTH_FROM)).clamp(0.0, 1.0);
+                (e, t * t * (3.0 - 2.0 * t))
+            })
+            .filter(|&(_, t)| t > 0.0);
+        match (smooth, step) {
+            (Some((a, t)), Some(b)) => {
+                let n: [f64; 3] = [0, 1, 2].map(|i| t * a.normal[i] + (1.0 - t) * b.normal[i]);
+                let len = norm(n);
+                Some(Estimate {
+                    distance: t * a.distance + (1.0 - t) * b.distance,
+                    normal: if len > 0.0 {
+                        n.map(|c| c / len)
+                    } else {
+                        a.normal
+                    },
+                })
+            }
+            (Some((a, _)), None) => Some(a),
+            (None, step) => step,
+        }
+    }
+
+    /// The iso crossing, along its gradient at the centre, of the window's weighted
+    /// least-squares quadratic when it lies inside the window, and the share of the
+    /// window's variance that quadratic explains. The moments are that fit's right-hand
+    /// side, so it costs one 10×10 product.
+    fn smooth_crossing(&self, m: &Moments, iso: f64) -> Option<(Estimate, f64)> {
+        let b = [
+            m.m0, m.m1[0], m.m1[1], m.m1[2], m.m2[0][0], m.m2[0][1], m.m2[0][2], m.m2[1][1],
+            m.m2[1][2], m.m2[2][2],
+        ];
+        let mut beta = [0.0; 10];
+        for (row, out) in self.gram_inverse.iter().zip(beta.iter_mut()) {
+            *out = row.iter().zip(&b).map(|(a, v)| a * v).sum();
+        }
+        let mean_square = m.m0 * m.m0 / self.s0;
+        let variance = m.sq - mean_square;
+        let explained: f64 = beta.iter().zip(&b).map(|(x, v)| x * v).sum::<f64>() - mean_square;
+        // Also false for NaN: no variance, no fit.
+        if variance.is_nan() || variance <= 0.0 {
+            return None;
+        }
+        let share = explained / variance;
+        let g = [beta[1], beta[2], beta[3]];
+        let slope = norm(g);
+        if slope.is_nan() || slope <= 0.0 {
+            return None;
+        }
+        let n = g.map(|c| c / slope);
+        // q(s·n) = β0 + |g|·s + c2·s², s in window radii.
+        let c2 = beta[4] * n[0] * n[0]
+            + beta[5] * n[0] * n[1]
+            + beta[6] * n[0] * n[2]
+            + beta[7] * n[1] * n[1]
+            + beta[8] * n[1] * n[2]
+            + beta[9] * n[2] * n[2];
+        let s = nearest_root(c2, slope, beta[0] - iso)?;
+        // n points up the field, into the object: a centre inside crosses at s < 0.
+        (s.abs() <= 1.0).then(|| {
+            let e = Estimate {
+                distance: -s * self.radius,
+                normal: n.map(|c| -c),
+            };
+            (e, share)
         })
     }
+}
+
+/// The root of a·s² + b·s + c nearest 0 (b > 0), stable for small a.
+fn nearest_root(a: f64, b: f64, c: f64) -> Option<f64> {
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        return None;
+    }
+    // -2c / (b + √disc) is the root nearest 0 for b > 0, without cancellation.
+    Some(-2.0 * c / (b + disc.sqrt()))
+}
+
+/// The inverse of Σ w·m·mᵀ over the taps, m their ten monomials.
+fn gram_inverse(taps: &[Tap]) -> [[f64; 10]; 10] {
+    let mut gram = [[0.0; 10]; 10];
+    for t in taps {
+        let m = basis(&Tap { w: 1.0, ..*t });
+        for (row, &ma) in gram.iter_mut().zip(&m) {
+            for (g, &mb) in row.iter_mut().zip(&m) {
+                *g += t.w * ma * mb;
+            }
+        }
+    }
+    let mut inverse = [[0.0; 10]; 10];
+    for c in 0..10 {
+        let mut e = [0.0; 10];
+        e[c] = 1.0;
+        // The window holds far more than ten points in general position: positive definite.
+        let col = solve_spd::<10>(gram, e).expect("the window's Gram matrix is positive definite");
+        for (r, v) in col.iter().enumerate() {
+            inverse[r][c] = *v;
+        }
+    }
+    inverse
 }
 
 /// The moments of a window from its tap values and bases, in tap order.
 fn moments_of(values: impl Iterator<Item = f64>, bases: &[Basis]) -> Moments {
     let mut acc = [0.0f64; 10];
+    let mut sq = 0.0;
     for (v, b) in values.zip(bases) {
         for (a, w) in acc.iter_mut().zip(b) {
             *a += v * w;
         }
+        sq += v * v * b[0];
     }
     let [m0, x, y, z, xx, xy, xz, yy, yz, zz] = acc;
     Moments {
         m0,
         m1: [x, y, z],
         m2: [[xx, xy, xz], [0.0, yy, yz], [0.0, 0.0, zz]],
+        sq,
     }
 }
 
