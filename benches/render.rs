@@ -6,9 +6,9 @@
 //! `cargo bench --bench render`
 
 use criterion::{BatchSize, Criterion};
-use latticeray::job::pipeline::{build_surface, lattice_volume};
+use latticeray::job::pipeline::{build_surface, lattice_volume, render_options};
 use latticeray::job::{load_volume, Scene};
-use latticeray::render::raycast::{render, RenderOptions, RenderStats};
+use latticeray::render::raycast::{render, RenderStats};
 use latticeray::render::{Camera, Lights};
 use latticeray::surface::Surface;
 use serde_json::{json, Value};
@@ -35,16 +35,7 @@ fn frame(case: &Case, surface: &Surface) -> RenderStats {
     let s = &case.scene;
     let camera = Camera::new(&s.camera, s.image.width, s.image.height).unwrap();
     let lights = Lights::new(&s.lights).unwrap();
-    let opts = RenderOptions {
-        tracer: s.tracer,
-        antialias: s.image.antialias,
-        lights: &lights,
-        material: &s.material,
-        background: s.background.0,
-        shadows: s.shadows,
-        depth: false,
-        normal: false,
-    };
+    let opts = render_options(s, &lights, false, false);
     render(surface, &camera, &opts, &|_| true).unwrap().1
 }
 

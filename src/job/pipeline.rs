@@ -169,6 +169,25 @@ pub struct Prepared<'a> {
     pub cached: Vec<String>,
 }
 
+/// How a scene renders, with the depth and normal buffers or without.
+pub fn render_options<'a>(
+    scene: &'a Scene,
+    lights: &'a Lights,
+    depth: bool,
+    normal: bool,
+) -> RenderOptions<'a> {
+    RenderOptions {
+        tracer: scene.tracer,
+        antialias: scene.image.antialias,
+        lights,
+        material: &scene.material,
+        background: scene.background.0,
+        shadows: scene.shadows,
+        depth,
+        normal,
+    }
+}
+
 /// The render stage and the stats of a job whose surface is ready; `start` is when the
 /// job started (for `timings_ms.total`). Progress runs from 0.4 to 1.
 pub fn render_prepared(
@@ -190,18 +209,14 @@ pub fn render_prepared(
     let lights = Lights::new(&scene.lights)?;
     let wants = |k: OutputKind| scene.outputs.contains(&k);
     let synthetic = synthetic_spec.is_some();
-    let opts = RenderOptions {
-        tracer: scene.tracer,
-        antialias: scene.image.antialias,
-        lights: &lights,
-        material: &scene.material,
-        background: scene.background.0,
-        shadows: scene.shadows,
-        // The errors against the truth need both buffers; they are dropped again below
-        // when the scene did not ask for them.
-        depth: wants(OutputKind::Depth) || synthetic,
-        normal: wants(OutputKind::Normal) || synthetic,
-    };
+    // The errors against the truth need both buffers; they are dropped again below when
+    // the scene did not ask for them.
+    let opts = render_options(
+        scene,
+        &lights,
+        wants(OutputKind::Depth) || synthetic,
+        wants(OutputKind::Normal) || synthetic,
+    );
     let render_progress = |f: f64| progress(0.4 + 0.6 * f);
     let (mut frame, rstats) = match render(surface, &camera, &opts, &render_progress) {
         Err(crate::render::RenderError::Cancelled) => return Err(JobError::Cancelled),

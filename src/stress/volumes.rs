@@ -174,11 +174,6 @@ fn everything_object_cases() -> Vec<StressCase> {
 /// Known limitations found by this suite (reported, not fixed here): the case still
 /// runs every sanity check, but its hits are not bounded. Returns why.
 fn known_limitation(kind: LatticeKind, estimator: &str, name: &str) -> Option<&'static str> {
-    if name.starts_with("1×1×1") && kind != LatticeKind::Cc {
-        // CC renders nothing; BCC and FCC show a blob about the single sample, outside
-        // the zero-size box the contract says is all there is.
-        return Some("BCC/FCC render outside a zero-size box");
-    }
     if estimator == "moments" && name == "2×2×2 all object" && kind == LatticeKind::Fcc {
         // FCC puts the box's four samples all on its border: each has coefficient 0
         // (it lies on the surface) amid negative neighbours, so every local model peaks
