@@ -7,16 +7,33 @@
 
 use criterion::{BatchSize, Criterion};
 use latticeray::job::pipeline::{build_surface, lattice_volume, render_options};
-use latticeray::job::{load_volume, Scene};
+use latticeray::job::{load_volume, Scene, VolumeInput};
 use latticeray::render::raycast::{render, RenderStats};
 use latticeray::render::{Camera, Lights};
 use latticeray::surface::Surface;
+use latticeray::volume::LatticeVolume;
 use serde_json::{json, Value};
 
 struct Case {
     name: String,
     scene: Scene,
+    input: VolumeInput,
+    volume: LatticeVolume,
     surface: Surface,
+}
+
+impl Case {
+    /// A surface no frame has used: its local models are still to be fitted. (A clone of
+    /// `surface` would carry the models its frames fitted.)
+    fn fresh_surface(&self) -> Surface {
+        build_surface(
+            &self.input,
+            &self.volume,
+            &self.scene,
+            &mut Default::default(),
+        )
+        .unwrap()
+    }
 }
 
 fn prepare(name: &str, scene: Value) -> Case {
@@ -27,6 +44,8 @@ fn prepare(name: &str, scene: Value) -> Case {
     Case {
         name: name.to_string(),
         scene,
+        input,
+        volume,
         surface,
     }
 }
@@ -78,7 +97,7 @@ fn main() {
         .configure_from_args();
     for case in cases() {
         let t = std::time::Instant::now();
-        let stats = frame(&case, &case.surface.clone());
+        let stats = frame(&case, &case.fresh_surface());
         let cold = t.elapsed();
         println!(
             "{}: {} rays, {:.1} steps/ray (max {}), {} hits, cold frame {:.1} ms",
@@ -94,7 +113,7 @@ fn main() {
         });
         c.bench_function(&format!("{} / cold", case.name), |b| {
             b.iter_batched(
-                || case.surface.clone(),
+                || case.fresh_surface(),
                 |s| frame(&case, &s),
                 BatchSize::LargeInput,
             )

@@ -85,45 +85,26 @@ fn bcc_and_fcc_files_put_every_sample_at_its_lattice_point() {
 
 #[test]
 fn wrong_byte_count_says_expected_and_received() {
-    let bytes = lattice_file(LatticeKind::Fcc, [2, 2, 2], DType::U8, Endian::Little);
-    let err = parse_lattice_raw(
-        &bytes[..31],
-        LatticeKind::Fcc,
-        [2, 2, 2],
-        DType::U8,
-        Endian::Little,
-        1.0,
-    )
-    .unwrap_err();
-    assert!(
-        matches!(
-            err,
-            VolumeError::ByteCount {
-                expected: 32,
-                got: 31
-            }
-        ),
-        "{err:?}"
-    );
-    let err = read_lattice_raw(
-        &bytes[..16],
-        LatticeKind::Bcc,
-        [2, 2, 2],
-        DType::U16,
-        Endian::Little,
-        1.0,
-    )
-    .unwrap_err();
-    assert!(
-        matches!(
-            err,
-            VolumeError::ByteCount {
-                expected: 32,
-                got: 16
-            }
-        ),
-        "{err:?}"
-    );
+    // (lattice, sample type, bytes kept, through the streaming reader): 2×2×2 per coset.
+    let cases = [
+        (LatticeKind::Fcc, DType::U8, 31, false),
+        (LatticeKind::Bcc, DType::U16, 16, true),
+    ];
+    for (kind, dtype, kept, streamed) in cases {
+        let bytes = lattice_file(kind, [2, 2, 2], dtype, Endian::Little);
+        let part = &bytes[..kept];
+        let err = if streamed {
+            read_lattice_raw(part, kind, [2, 2, 2], dtype, Endian::Little, 1.0)
+        } else {
+            parse_lattice_raw(part, kind, [2, 2, 2], dtype, Endian::Little, 1.0)
+        }
+        .unwrap_err();
+        let expected = bytes.len();
+        assert!(
+            matches!(err, VolumeError::ByteCount { expected: e, got } if e == expected && got == kept),
+            "{kind:?} {dtype:?}: {err:?}"
+        );
+    }
 }
 
 #[test]

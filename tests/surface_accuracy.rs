@@ -196,13 +196,13 @@ fn planes_at_many_offsets_and_orientations() {
         let m = plane_errors(kind, true);
         println!("planes {kind}: gradient {g:?}\nplanes {kind}: moments {m:?}");
         // Measured (worst p95 over the planes): gradient 0.0038 cube sides (the int8 step)
-        // and 0.27° (CC), 0.17° (BCC), 0.08° (FCC); moments CC 0.090 / 2.45°, BCC 0.019 /
+        // and 0.27° (CC), 0.17° (BCC), 0.08° (FCC); moments CC 0.133 / 1.51°, BCC 0.019 /
         // 0.20°, FCC 0.017 / 0.11°. CC's band is two cells thin, so its quadratic models
-        // are the noisiest. (Before the moments estimator passed to the window's
-        // quadratic on smooth windows, CC was 0.133 / 1.5°: half the distance error for
-        // a noisier normal where cells near the blend disagree.)
+        // are the noisiest. (Blending moments into the window quadratic's crossing from a
+        // share of 0.995 halved CC's distance error but raised its normal p95 to 2.45°;
+        // the blend now starts at 0.9999, where only ramps reach.)
         let (md, mn) = match kind {
-            LatticeKind::Cc => (0.1, 2.5),
+            LatticeKind::Cc => (0.15, 2.0),
             LatticeKind::Bcc => (0.025, 0.4),
             LatticeKind::Fcc => (0.025, 0.3),
         };

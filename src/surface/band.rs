@@ -11,8 +11,8 @@
 //! step (a third of the frame's time in `perf`).
 //!
 //! Memory per band cell: 8 bytes of key and 1 of coefficient, plus the slot tables of the
-//! bricks it shares with its neighbours (`SurfaceBand::bytes` counts it; about 20 bytes a
-//! cell in all on the paper's case).
+//! bricks it shares with its neighbours (`SurfaceBand::bytes` counts it: 32 bytes a cell in
+//! all on the paper's case, `cargo bench --bench surface`, against about 23 for the hash).
 
 use crate::lattice::LatticeKind;
 

@@ -26,10 +26,11 @@ use super::solve::solve_spd;
 /// Between these shares of the window's variance explained by a quadratic, the estimate
 /// passes from the step edge to the quadratic's iso crossing (see `MomentOperator::choose`):
 /// a centred step gives about 0.7, a planar tanh edge as wide as the window up to 0.999
-/// (where the step model with its bias table, built from such edges, is better), a ramp
-/// or a distance field all but 1.
-const SMOOTH_FROM: f64 = 0.995;
-const SMOOTH_TO: f64 = 0.9999;
+/// (where the step model with its bias table, built from such edges, is better: starting
+/// the blend at 0.995 doubled CC's worst normal error on planes), a ramp or a distance
+/// field all but 1.
+const SMOOTH_FROM: f64 = 0.9999;
+const SMOOTH_TO: f64 = 0.99999;
 
 /// One lattice point of the window: its offset (lattice units), its position scaled by
 /// 1/R (world), and its weight.
