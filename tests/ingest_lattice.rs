@@ -99,7 +99,7 @@ fn wrong_byte_count_says_expected_and_received() {
             parse_lattice_raw(part, kind, [2, 2, 2], dtype, Endian::Little, 1.0)
         }
         .unwrap_err();
-        let expected = bytes.len();
+        let (expected, kept) = (bytes.len() as u64, kept as u64);
         assert!(
             matches!(err, VolumeError::ByteCount { expected: e, got } if e == expected && got == kept),
             "{kind:?} {dtype:?}: {err:?}"
