@@ -149,12 +149,20 @@ fn four_cameras_prepare_the_volume_once() {
             done["stats"]["cached"].clone()
         })
         .collect();
-    let fresh = cached.iter().filter(|c| **c == json!([])).count();
-    let reused = cached
-        .iter()
-        .filter(|c| **c == json!(["resample", "surface"]))
-        .count();
-    assert_eq!((fresh, reused), (1, 3), "{cached:?}");
+    // Each stage is computed by exactly one job. Which job that is can differ by stage:
+    // two jobs run at once, and the one that waited for the lattice volume may reach the
+    // surface first.
+    let computed = |stage: &str| {
+        cached
+            .iter()
+            .filter(|c| !c.as_array().is_some_and(|a| a.contains(&json!(stage))))
+            .count()
+    };
+    assert_eq!(
+        (computed("resample"), computed("surface")),
+        (1, 1),
+        "{cached:?}"
+    );
     // Another iso needs another surface, not another lattice volume.
     let mut s = scene(json!(id), [40.0, 11.5, 11.5], 16, 16);
     s["iso"] = json!(0.3);

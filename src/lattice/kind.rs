@@ -128,12 +128,7 @@ impl LatticeKind {
             LatticeKind::Cc => 0,
             LatticeKind::Bcc => (p[0] & 1) as usize,
             // Cosets by the parities of x and y: (0,0) → 0, (1,1) → 1, (1,0) → 2, (0,1) → 3.
-            LatticeKind::Fcc => match (p[0] & 1, p[1] & 1) {
-                (0, 0) => 0,
-                (1, 1) => 1,
-                (1, 0) => 2,
-                _ => 3,
-            },
+            LatticeKind::Fcc => [0, 3, 2, 1][(((p[0] & 1) << 1) | (p[1] & 1)) as usize],
         }
     }
 

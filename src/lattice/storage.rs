@@ -91,7 +91,11 @@ impl LatticeLayout {
     /// point of this lattice). O(1): a parity test, shifts and one multiply-add per axis.
     #[inline]
     pub fn index(&self, p: [i64; 3]) -> Option<usize> {
-        if !self.contains(p) {
+        // Offsets from lo as unsigned: a point below lo wraps to a huge offset, so the box
+        // test is one compare per axis (this runs once per tracer step).
+        let r = [0, 1, 2].map(|a| p[a].wrapping_sub(self.lo[a]) as u64);
+        let inside = (0..3).all(|a| r[a] <= self.hi[a].wrapping_sub(self.lo[a]) as u64);
+        if !inside || !self.kind.contains(p) {
             return None;
         }
         let c = &self.cosets[self.kind.coset_of(p)];

@@ -135,10 +135,10 @@ impl SurfaceBand {
     /// a lattice point. The brick side is a power of two (4 or 8 lattice units), so this is
     /// shifts and masks: it runs on every tracer step near the surface and some sixty
     /// times per model fit.
-    #[inline]
+    #[inline(always)]
     fn place(&self, p: [i64; 3]) -> Option<(usize, usize)> {
         let log_side = BRICK_CUBES.trailing_zeros() + self.shift;
-        let r = [0, 1, 2].map(|a| (p[a] - self.origin[a]) as u64);
+        let r = [0, 1, 2].map(|a| p[a].wrapping_sub(self.origin[a]) as u64);
         // A negative offset wraps to a huge one: one unsigned compare per axis.
         let b = r.map(|c| (c >> log_side) as usize);
         if b[0] >= self.dims[0] || b[1] >= self.dims[1] || b[2] >= self.dims[2] {
@@ -167,8 +167,9 @@ impl SurfaceBand {
         self.keys.is_empty()
     }
 
-    /// The slot of lattice point p, if it is a band cell.
-    #[inline]
+    /// The slot of lattice point p, if it is a band cell. Inlined into its callers: a
+    /// call's register saves were a fifth of its cost in the model fits.
+    #[inline(always)]
     pub fn slot(&self, p: [i64; 3]) -> Option<usize> {
         let (brick, local) = self.place(p)?;
         let ordinal = self.bricks[brick];
@@ -180,7 +181,7 @@ impl SurfaceBand {
     }
 
     /// The raw coefficient of lattice point p, if it is a band cell.
-    #[inline]
+    #[inline(always)]
     pub fn coefficient(&self, p: [i64; 3]) -> Option<i8> {
         self.slot(p).map(|s| self.coeffs[s])
     }
