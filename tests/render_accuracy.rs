@@ -23,9 +23,12 @@ fn sphere_scene(kind: &str, tracer: &str, size: u32) -> Value {
 
 #[test]
 fn camera_vectors_agree_with_the_analytic_hits() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/camera_vectors.json");
-    let text =
-        std::fs::read_to_string(path).expect("shared/camera_vectors.json beside the repository");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/camera_vectors.json"
+    );
+    let text = std::fs::read_to_string(path)
+        .expect("tests/data/camera_vectors.json (a copy of shared/camera_vectors.json)");
     let doc: Value = serde_json::from_str(&text).unwrap();
     for case in doc["scenes"].as_array().unwrap() {
         let mut scene = case["scene"].clone();

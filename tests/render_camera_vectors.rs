@@ -1,4 +1,5 @@
-//! The camera against every ray listed in shared/camera_vectors.json, and the listed first
+//! The camera against every ray listed in tests/data/camera_vectors.json (a copy of the
+//! contract's shared/camera_vectors.json, so a clean clone tests alone), and the listed first
 //! hits against a closed-form ray–sphere intersection through those rays.
 
 use latticeray::job::scene::{Scene, VolumeSpec};
@@ -8,7 +9,10 @@ use serde_json::Value;
 const TOL: f64 = 1e-8;
 
 fn vectors() -> Value {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/camera_vectors.json");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/camera_vectors.json"
+    );
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
     serde_json::from_str(&text).unwrap()
 }

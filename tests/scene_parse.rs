@@ -38,7 +38,10 @@ fn error(scene: &Value) -> String {
 
 #[test]
 fn shared_scenes_parse() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/camera_vectors.json");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/camera_vectors.json"
+    );
     let data: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     let scenes: Vec<Scene> = data["scenes"]
         .as_array()
