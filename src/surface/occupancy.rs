@@ -7,8 +7,10 @@
 
 use crate::lattice::clip_ray_to_box;
 
-/// Side of a block, in cube sides.
-const BLOCK_CUBES: f64 = 4.0;
+/// Side of a block, in cube sides. Measured with callgrind: 2 takes 6 % fewer instructions
+/// than 4 on Marschner–Lobb (BCC 256²) and 12 % fewer on the paper's case (a thinner
+/// occupied shell to trace through); 1 was slower again in wall time.
+const BLOCK_CUBES: f64 = 2.0;
 
 #[derive(Debug, Clone)]
 pub struct Occupancy {
