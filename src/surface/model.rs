@@ -64,7 +64,13 @@ impl LocalModel {
 #[derive(Debug, Clone)]
 pub struct ModelFit {
     taps: Vec<Tap>,
+    /// Σ over every tap of its outer product: the normal matrix when every neighbour is a
+    /// usable band cell.
+    full: [f64; PACKED],
 }
+
+/// Neighbours of a fit at most (FCC within 2.1 cube sides has about 160).
+const MAX_TAPS: usize = 256;
 
 /// Entries of the upper triangle of the 10×10 normal matrix.
 const PACKED: usize = 55;
@@ -125,7 +131,14 @@ impl ModelFit {
                 }
             }
         }
-        ModelFit { taps }
+        assert!(taps.len() <= MAX_TAPS, "{} taps", taps.len());
+        let mut full = [0.0; PACKED];
+        for t in &taps {
+            for (f, v) in full.iter_mut().zip(&t.outer) {
+                *f += v;
+            }
+        }
+        ModelFit { taps, full }
     }
 
     /// The model of band cell p, or None where fewer than four unsaturated band cells
@@ -133,10 +146,11 @@ impl ModelFit {
     // Matrix code: row and column indices say more than iterator chains.
     #[allow(clippy::needless_range_loop)]
     pub fn fit(&self, band: &SurfaceBand, p: [i64; 3]) -> Option<LocalModel> {
-        let mut packed = [0.0f64; PACKED];
+        // The usable band cells among the neighbours (NaN for the others).
+        let mut value = [f64::NAN; MAX_TAPS];
         let mut atb = [0.0f64; 10];
         let mut count = 0;
-        for tap in &self.taps {
+        for (tap, v) in self.taps.iter().zip(value.iter_mut()) {
             let off = tap.offset;
             let q = [p[0] + off[0], p[1] + off[1], p[2] + off[2]];
             let Some(c) = band.coefficient(q) else {
@@ -146,13 +160,33 @@ impl ModelFit {
                 continue;
             }
             let c = dequantize(c);
-            for (acc, v) in packed.iter_mut().zip(&tap.outer) {
-                *acc += v;
-            }
-            for (acc, v) in atb.iter_mut().zip(&tap.weighted) {
-                *acc += v * c;
+            *v = c;
+            for (acc, w) in atb.iter_mut().zip(&tap.weighted) {
+                *acc += w * c;
             }
             count += 1;
+        }
+        // The normal matrix sums the outer products of the usable cells: add those, or,
+        // when they are the majority, take the others from the precomputed sum over all.
+        let taps = &self.taps[..];
+        let mut packed = [0.0f64; PACKED];
+        if 2 * count <= taps.len() {
+            for (tap, v) in taps.iter().zip(&value) {
+                if !v.is_nan() {
+                    for (acc, o) in packed.iter_mut().zip(&tap.outer) {
+                        *acc += o;
+                    }
+                }
+            }
+        } else {
+            packed = self.full;
+            for (tap, v) in taps.iter().zip(&value) {
+                if v.is_nan() {
+                    for (acc, o) in packed.iter_mut().zip(&tap.outer) {
+                        *acc -= o;
+                    }
+                }
+            }
         }
         let mut ata = [[0.0f64; 10]; 10];
         let mut k = 0;
