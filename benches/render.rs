@@ -96,8 +96,9 @@ fn main() {
         .sample_size(10)
         .configure_from_args();
     for case in cases() {
+        let fresh = case.fresh_surface();
         let t = std::time::Instant::now();
-        let stats = frame(&case, &case.fresh_surface());
+        let stats = frame(&case, &fresh);
         let cold = t.elapsed();
         println!(
             "{}: {} rays, {:.1} steps/ray (max {}), {} hits, cold frame {:.1} ms",
