@@ -196,11 +196,10 @@ fn planes_at_many_offsets_and_orientations() {
         let m = plane_errors(kind, true);
         println!("planes {kind}: gradient {g:?}\nplanes {kind}: moments {m:?}");
         // Measured (worst p95 over the planes): gradient 0.0038 cube sides (the int8 step)
-        // and 0.27° (CC), 0.17° (BCC), 0.08° (FCC); moments CC 0.133 / 1.51°, BCC 0.019 /
-        // 0.20°, FCC 0.017 / 0.11°. CC's band is two cells thin, so its quadratic models
-        // are the noisiest. (Blending moments into the window quadratic's crossing from a
-        // share of 0.995 halved CC's distance error but raised its normal p95 to 2.45°;
-        // the blend now starts at 0.9999, where only ramps reach.)
+        // and 0.27° (CC), 0.17° (BCC), 0.08° (FCC); moments CC 0.023 / 0.83°, BCC 0.0084 /
+        // 0.18°, FCC 0.011 / 0.10° since the moments place the iso crossing of the edge
+        // they fit rather than its middle (before: CC 0.133 / 1.5°, BCC 0.019 / 0.20°).
+        // CC's band is two cells thin, so its quadratic models are the noisiest.
         let (md, mn) = match kind {
             LatticeKind::Cc => (0.15, 2.0),
             LatticeKind::Bcc => (0.025, 0.4),

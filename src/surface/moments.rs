@@ -64,8 +64,21 @@ pub struct MomentOperator {
     /// The inverse of the window's Gram matrix of the ten `Basis` monomials: it turns the
     /// moments into the window's weighted least-squares quadratic.
     gram_inverse: [[f64; 10]; 10],
-    /// (operator l, true l), sorted by the operator's l.
-    table: Vec<(f64, f64)>,
+    /// The unit edges' entries, sorted by the operator's l.
+    table: Vec<TableEntry>,
+    /// The width w of the edges the table is built from (world units).
+    edge_width: f64,
+}
+
+/// One entry of the bias table: for planar edges 0 → 1 of the table's width at a true l,
+/// averaged over directions, the operator's l, M0 and |M1|. The moments are linear in the
+/// values, so an edge h → h + k has M0 = h·Σw + k·m0 and |M1| = k·m1: they give its levels.
+#[derive(Debug, Clone, Copy)]
+struct TableEntry {
+    operator_l: f64,
+    true_l: f64,
+    m0: f64,
+    m1: f64,
 }
 
 /// The raw moments of one window.
@@ -123,6 +136,7 @@ impl MomentOperator {
             s0,
             gram_inverse: [[0.0; 10]; 10],
             table: Vec::new(),
+            edge_width,
         };
         op.gram_inverse = gram_inverse(&op.taps);
         op.table = op.bias_table(edge_width);
@@ -135,12 +149,12 @@ impl MomentOperator {
 
     /// The operator's l for each true l of planar edges of the given width, averaged over
     /// 64 directions spread over the sphere.
-    fn bias_table(&self, edge_width: f64) -> Vec<(f64, f64)> {
+    fn bias_table(&self, edge_width: f64) -> Vec<TableEntry> {
         let dirs = fibonacci_sphere(64);
         let mut table = Vec::new();
         for step in -19..=19 {
             let l_true = step as f64 * 0.05;
-            let mut sum = 0.0;
+            let (mut sum, mut m0, mut m1) = (0.0, 0.0, 0.0);
             let mut count = 0;
             for n in &dirs {
                 let m = self.moments(|tap| {
@@ -149,14 +163,22 @@ impl MomentOperator {
                 });
                 if let Some((l, _)) = self.edge(&m) {
                     sum += l;
+                    m0 += m.m0;
+                    m1 += norm(m.m1);
                     count += 1;
                 }
             }
             if count > 0 {
-                table.push((sum / count as f64, l_true));
+                let c = count as f64;
+                table.push(TableEntry {
+                    operator_l: sum / c,
+                    true_l: l_true,
+                    m0: m0 / c,
+                    m1: m1 / c,
+                });
             }
         }
-        table.sort_by(|a, b| a.0.total_cmp(&b.0));
+        table.sort_by(|a, b| a.operator_l.total_cmp(&b.operator_l));
         table
     }
 
@@ -184,21 +206,44 @@ impl MomentOperator {
 
     /// The bias-corrected l for the operator's l (linear in the table; None outside it,
     /// where the edge is not inside the window).
-    fn corrected(&self, l: f64) -> Option<f64> {
+    fn corrected(&self, l: f64) -> Option<TableEntry> {
         let t = &self.table;
         let first = t.first()?;
         let last = t.last()?;
-        if l < first.0 || l > last.0 {
+        if l < first.operator_l || l > last.operator_l {
             return None;
         }
-        let i = t.partition_point(|e| e.0 < l).clamp(1, t.len() - 1);
+        let i = t
+            .partition_point(|e| e.operator_l < l)
+            .clamp(1, t.len() - 1);
         let (a, b) = (t[i - 1], t[i]);
-        let f = if b.0 > a.0 {
-            (l - a.0) / (b.0 - a.0)
+        let f = if b.operator_l > a.operator_l {
+            (l - a.operator_l) / (b.operator_l - a.operator_l)
         } else {
             0.0
         };
-        Some(a.1 + f * (b.1 - a.1))
+        let mix = |x: f64, y: f64| x + f * (y - x);
+        Some(TableEntry {
+            operator_l: l,
+            true_l: mix(a.true_l, b.true_l),
+            m0: mix(a.m0, b.m0),
+            m1: mix(a.m1, b.m1),
+        })
+    }
+
+    /// Where, along n from the edge's centre (world units), an edge of the table's width
+    /// with the levels the moments imply crosses iso: the table locates the edge's middle,
+    /// which is the iso surface only for iso halfway between the levels (at iso 0.1 on a
+    /// 0 → 1 edge of width 1 it is 1.1 world units off, which was a sphere's 14° normal
+    /// error). Clamped to three widths either way.
+    fn iso_shift(&self, m: &Moments, entry: &TableEntry, iso: f64) -> f64 {
+        let k = norm(m.m1) / entry.m1;
+        let h = (m.m0 - k * entry.m0) / self.s0;
+        let y = 2.0 * (iso - h) / k - 1.0;
+        if !y.is_finite() {
+            return 0.0;
+        }
+        self.edge_width * y.clamp(-0.995, 0.995).atanh()
     }
 
     /// The operator over one grid of values: each tap's place in storage, per coset, so a
@@ -293,8 +338,9 @@ impl MomentOperator {
     /// it found no surface at all.
     fn choose(&self, m: &Moments, iso: f64) -> Option<Estimate> {
         let step = self.edge(m).and_then(|(l, n)| {
+            let entry = self.corrected(l)?;
             Some(Estimate {
-                distance: -self.corrected(l)? * self.radius,
+                distance: -(entry.true_l * self.radius + self.iso_shift(m, &entry, iso)),
                 normal: n.map(|c| -c),
             })
         });
