@@ -174,13 +174,13 @@ fn everything_object_cases() -> Vec<StressCase> {
 /// Known limitations found by this suite (reported, not fixed here): the case still
 /// runs every sanity check, but its hits are not bounded. Returns why.
 fn known_limitation(kind: LatticeKind, estimator: &str, name: &str) -> Option<&'static str> {
-    if estimator == "moments" && name == "2×2×2 all object" && kind != LatticeKind::Cc {
-        // At density 1 the 1-unit box is under one cube side on BCC (a = 1.26) and FCC
-        // (a = 1.59): its samples sit on or next to the border, the moment windows are
-        // mostly outside the box, and no local model crosses zero. Below the lattice's
-        // resolution; the gradient estimator shows blobs there only because it falls back
-        // to +½ cube side on the flat field.
-        return Some("moments on BCC/FCC: a 2×2×2 box is under one cube side");
+    if estimator == "moments" && name == "2×2×2 all object" && kind == LatticeKind::Fcc {
+        // At density 1 the 1-unit box is under one cube side on FCC (a = 1.59), and its
+        // four samples all lie on its border: each has coefficient 0 amid negative
+        // neighbours, so no local model crosses zero. Below the lattice's resolution; the
+        // gradient estimator shows blobs there only because it falls back to +½ cube side
+        // on the flat field.
+        return Some("moments on FCC: a 2×2×2 box is under one cube side");
     }
     None
 }

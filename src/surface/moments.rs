@@ -326,7 +326,9 @@ impl MomentWindow<'_> {
                 op.moments(|tap| at(tap).unwrap_or(outside))
             }
         };
-        op.choose(&m, iso)
+        // A window reaching out of the box reads made-up samples there, as far below iso as
+        // the box's brightest is above it: its edge is the border, whose middle is iso.
+        op.choose(&m, iso, interior)
     }
 }
 
@@ -336,11 +338,16 @@ impl MomentOperator {
     /// edge of any linear ramp at the window's centre whatever the iso value (its l is 0):
     /// on distance fields, and on edges much wider than the window (finely resampled CT),
     /// it found no surface at all.
-    fn choose(&self, m: &Moments, iso: f64) -> Option<Estimate> {
+    fn choose(&self, m: &Moments, iso: f64, shift_to_iso: bool) -> Option<Estimate> {
         let step = self.edge(m).and_then(|(l, n)| {
             let entry = self.corrected(l)?;
             Some(Estimate {
-                distance: -(entry.true_l * self.radius + self.iso_shift(m, &entry, iso)),
+                distance: -(entry.true_l * self.radius
+                    + if shift_to_iso {
+                        self.iso_shift(m, &entry, iso)
+                    } else {
+                        0.0
+                    }),
                 normal: n.map(|c| -c),
             })
         });
