@@ -251,9 +251,10 @@ pub fn render_prepared(
     skipped.insert(
         "tracing".into(),
         format!(
-            "{} rays missed the object's bounding box and were neither traced nor shaded; \
+            "{} camera rays saw no occupied block on screen (the blocks' footprint) and {} \
+             rays missed the object's bounding box: neither traced nor shaded; \
              {} empty blocks in front of the surface were crossed one step each",
-            rstats.missed_box, rstats.empty_blocks
+            rstats.outside_footprint, rstats.missed_box, rstats.empty_blocks
         ),
     );
     let unasked: Vec<&str> = [(OutputKind::Depth, "depth"), (OutputKind::Normal, "normal")]

@@ -10,7 +10,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::vec3::{add, cross, is_finite, normalize, scale, sub};
+use super::vec3::{add, cross, dot, is_finite, normalize, scale, sub};
 use super::RenderError;
 
 /// Field of view used when a perspective camera gives none (the contract's example).
@@ -214,6 +214,61 @@ impl Camera {
     }
 }
 
+impl Camera {
+    /// A rectangle of the image (x0, x1, y0, y1, as `ray_at` takes them) holding the image
+    /// of the ball of `radius` about `centre`, and the range of ray parameter (t0, t1) at
+    /// which the camera's rays meet the ball. None for perspective when the ball is not
+    /// wholly in front of the eye.
+    pub fn project_ball(&self, centre: [f64; 3], radius: f64) -> Option<BallImage> {
+        let rel = sub(centre, self.eye);
+        let (cr, cu, cf) = (
+            dot(rel, self.right),
+            dot(rel, self.up),
+            dot(rel, self.forward),
+        );
+        let (w, h) = (f64::from(self.width), f64::from(self.height));
+        // Image pixels per unit of sx and of sy (see `ray_at`).
+        let per_unit = h / (2.0 * self.half_extent);
+        let (sx, sy, ex, ey, t0, t1) = match self.projection {
+            Projection::Perspective => {
+                if cf.partial_cmp(&radius) != Some(std::cmp::Ordering::Greater) {
+                    return None;
+                }
+                // A point c + δ, |δ| ≤ R, has sx − cr/cf = (cf·δr − cr·δf) / (cf·(cf + δf)),
+                // whose numerator is at most R·√(cf² + cr²) (Cauchy–Schwarz) and whose
+                // denominator is at least cf·(cf − R).
+                let den = cf * (cf - radius);
+                let dist = dot(rel, rel).sqrt();
+                (
+                    cr / cf,
+                    cu / cf,
+                    radius * (cf * cf + cr * cr).sqrt() / den,
+                    radius * (cf * cf + cu * cu).sqrt() / den,
+                    dist - radius,
+                    dist + radius,
+                )
+            }
+            Projection::Orthographic => (cr, cu, radius, radius, cf - radius, cf + radius),
+        };
+        let (x, y) = (w / 2.0 + sx * per_unit, h / 2.0 - sy * per_unit);
+        Some(BallImage {
+            x: (x - ex * per_unit, x + ex * per_unit),
+            y: (y - ey * per_unit, y + ey * per_unit),
+            t: (t0, t1),
+        })
+    }
+}
+
+/// Where a ball appears to a camera (`Camera::project_ball`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BallImage {
+    /// Image x range, as `Camera::ray_at` takes it.
+    pub x: (f64, f64),
+    pub y: (f64, f64),
+    /// Ray parameter range in which the camera's rays can meet the ball.
+    pub t: (f64, f64),
+}
+
 fn check_finite(field: &'static str, v: [f64; 3]) -> Result<(), RenderError> {
     if is_finite(v) {
         Ok(())
@@ -415,5 +470,49 @@ mod tests {
         };
         let c = Camera::new(&s, 4, 4).unwrap();
         assert!((length(c.up()) - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_ball_is_seen_only_inside_its_image_rectangle() {
+        let ortho = CameraSpec {
+            projection: Projection::Orthographic,
+            fov_deg: None,
+            height: Some(7.0),
+            ..spec()
+        };
+        let (w, h) = (40u32, 30u32);
+        for s in [spec(), ortho] {
+            let c = Camera::new(&s, w, h).unwrap();
+            for (centre, r) in [([0.5, 0.0, 0.3], 0.4), ([2.0, 3.0, -1.5], 1.1)] {
+                let img = c.project_ball(centre, r).unwrap();
+                let mut seen = 0;
+                for k in 0..(8 * w * 8 * h) {
+                    let (x, y) = (
+                        (k % (8 * w)) as f64 / 8.0 + 0.01,
+                        (k / (8 * w)) as f64 / 8.0 + 0.01,
+                    );
+                    let ray = c.ray_at(x, y);
+                    // |o + t·d − c|² = r²: t² + 2b·t + q = 0.
+                    let oc = sub(ray.origin, centre);
+                    let (b, q) = (dot(oc, ray.direction), dot(oc, oc) - r * r);
+                    if b * b - q < 0.0 {
+                        continue;
+                    }
+                    seen += 1;
+                    let root = (b * b - q).sqrt();
+                    let (t0, t1) = (-b - root, -b + root);
+                    assert!(img.x.0 <= x && x <= img.x.1, "{s:?} x {x} {img:?}");
+                    assert!(img.y.0 <= y && y <= img.y.1, "{s:?} y {y} {img:?}");
+                    assert!(
+                        img.t.0 <= t0 + 1e-9 && t1 <= img.t.1 + 1e-9,
+                        "{t0} {t1} {img:?}"
+                    );
+                }
+                assert!(seen > 10, "{s:?}: the ball is in view");
+            }
+        }
+        // A ball reaching behind a perspective eye has no bounded image.
+        let c = Camera::new(&spec(), 8, 8).unwrap();
+        assert!(c.project_ball([0.0, -9.5, 0.0], 1.0).is_none());
     }
 }

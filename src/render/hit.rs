@@ -89,6 +89,29 @@ impl<'a> HitFinder<'a> {
         t_min: f64,
         t_max: f64,
     ) -> Result<TraceResult, LatticeError> {
+        self.first_hit_between(origin, dir, t_min, t_max, (t_min, f64::INFINITY))
+    }
+
+    /// `first_hit(origin, dir, 0, ∞)` for a ray known to meet occupied blocks only for t
+    /// in `span` (`BlockFootprint::span`): the same hit, with the empty blocks before the
+    /// span and everything after it left out.
+    pub fn first_hit_in_span(
+        &self,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        span: (f64, f64),
+    ) -> Result<TraceResult, LatticeError> {
+        self.first_hit_between(origin, dir, 0.0, f64::INFINITY, span)
+    }
+
+    fn first_hit_between(
+        &self,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        t_min: f64,
+        t_max: f64,
+        (near, far): (f64, f64),
+    ) -> Result<TraceResult, LatticeError> {
         let miss = TraceResult {
             hit: None,
             steps: 0,
@@ -108,6 +131,15 @@ impl<'a> HitFinder<'a> {
         if t0 > t1 {
             return Ok(miss);
         }
+        let not_traced = TraceResult {
+            missed_box: false,
+            ..miss
+        };
+        // Where occupied blocks can be: the block walk starts there, the tracer ends there.
+        let (t_from, t1) = (t0.max(near), t1.min(far));
+        if t_from > t1 {
+            return Ok(not_traced);
+        }
         let kind = lattice.kind;
         let mut state = ScanState {
             prev: None,
@@ -115,11 +147,8 @@ impl<'a> HitFinder<'a> {
             steps: 0,
             hit: None,
         };
-        let Some((start, empty)) = self.surface.occupancy().first_occupied(o, d, t0, t1) else {
-            return Ok(TraceResult {
-                missed_box: false,
-                ..miss
-            });
+        let Some((start, empty)) = self.surface.occupancy().first_occupied(o, d, t_from, t1) else {
+            return Ok(not_traced);
         };
         let eye_inside = start <= t0;
         match self.tracer {

@@ -5,6 +5,7 @@ pub mod antialias;
 mod atomic;
 pub mod camera;
 mod error;
+mod footprint;
 mod hit;
 mod npy;
 pub mod outputs;
@@ -16,6 +17,7 @@ pub use antialias::{Antialias, EdgeThresholds};
 pub use atomic::write_atomic;
 pub use camera::{Camera, CameraSpec, Projection, Ray};
 pub use error::RenderError;
+pub use footprint::BlockFootprint;
 pub use hit::{HitFinder, SurfaceHit, TraceResult};
 pub use outputs::Frame;
 pub use shading::{

@@ -11,7 +11,8 @@ use crate::surface::Surface;
 
 use super::antialias::{needs_refinement, sample_positions, Antialias, ADAPTIVE_N};
 use super::camera::{Camera, Ray};
-use super::hit::{HitFinder, SurfaceHit};
+use super::footprint::BlockFootprint;
+use super::hit::{HitFinder, SurfaceHit, TraceResult};
 use super::shading::{shade_shadowed, to_rgb8, Lights, Material};
 use super::{Frame, RenderError};
 
@@ -46,6 +47,9 @@ pub struct RenderStats {
     pub missed_box: u64,
     /// Empty occupancy blocks crossed without tracing, over all rays.
     pub empty_blocks: u64,
+    /// Camera rays through pixels that no occupied block covers on screen (the blocks'
+    /// footprint): background, nothing traced.
+    pub outside_footprint: u64,
 }
 
 /// A progress sink: told the fraction done, answers whether to go on.
@@ -61,6 +65,7 @@ struct Tally {
     steps_max: u64,
     missed_box: u64,
     empty_blocks: u64,
+    outside_footprint: u64,
 }
 
 impl Tally {
@@ -70,12 +75,15 @@ impl Tally {
         self.steps_max = self.steps_max.max(o.steps_max);
         self.missed_box += o.missed_box;
         self.empty_blocks += o.empty_blocks;
+        self.outside_footprint += o.outside_footprint;
         self
     }
 }
 
 struct Caster<'a> {
     finder: HitFinder<'a>,
+    /// None when the camera is too close to the blocks for one.
+    footprint: Option<BlockFootprint>,
     camera: &'a Camera,
     opts: &'a RenderOptions<'a>,
     /// How far a shadow ray starts off the surface: one cube side, past the hit's own cell.
@@ -90,23 +98,55 @@ impl Caster<'_> {
         tally: &mut Tally,
     ) -> Result<Option<SurfaceHit>, RenderError> {
         let r = self.finder.first_hit(origin, dir, 0.0, f64::INFINITY)?;
+        Ok(Self::count(r, tally))
+    }
+
+    fn count(r: TraceResult, tally: &mut Tally) -> Option<SurfaceHit> {
         tally.rays += 1;
         tally.steps += r.steps;
         tally.steps_max = tally.steps_max.max(r.steps);
         tally.missed_box += r.missed_box as u64;
         tally.empty_blocks += r.empty_blocks;
-        Ok(r.hit)
+        r.hit
     }
 
-    /// The colour seen along a ray, and its hit.
+    /// The colour seen along the camera ray through image point (x, y), and its hit.
     fn sample(
         &self,
-        ray: &Ray,
+        x: f64,
+        y: f64,
         tally: &mut Tally,
     ) -> Result<([f32; 3], Option<SurfaceHit>), RenderError> {
-        let Some(hit) = self.trace(ray.origin, ray.direction, tally)? else {
-            return Ok((self.opts.background.map(|c| c as f32), None));
+        let background = self.opts.background.map(|c| c as f32);
+        let ray = self.camera.ray_at(x, y);
+        let hit = match &self.footprint {
+            None => self.trace(ray.origin, ray.direction, tally)?,
+            Some(f) => match f.span(x, y) {
+                None => {
+                    tally.rays += 1;
+                    tally.outside_footprint += 1;
+                    return Ok((background, None));
+                }
+                Some(span) => Self::count(
+                    self.finder
+                        .first_hit_in_span(ray.origin, ray.direction, span)?,
+                    tally,
+                ),
+            },
         };
+        let Some(hit) = hit else {
+            return Ok((background, None));
+        };
+        self.shade(&ray, hit, tally)
+    }
+
+    /// The colour of a hit seen along `ray`, with its shadow rays.
+    fn shade(
+        &self,
+        ray: &Ray,
+        hit: SurfaceHit,
+        tally: &mut Tally,
+    ) -> Result<([f32; 3], Option<SurfaceHit>), RenderError> {
         let view = ray.direction.map(|c| -c);
         let mut failure = None;
         let color = shade_shadowed(
@@ -146,7 +186,7 @@ impl Caster<'_> {
         let mut sum = [0.0f32; 3];
         let mut any = false;
         for [x, y] in sample_positions(i, j, n) {
-            let (c, hit) = self.sample(&self.camera.ray_at(x, y), tally)?;
+            let (c, hit) = self.sample(x, y, tally)?;
             any |= hit.is_some();
             for a in 0..3 {
                 sum[a] += c[a];
@@ -184,7 +224,8 @@ impl Caster<'_> {
                 let (color, any) = if grid > 1 && !keep_centre {
                     self.supersample(i, j, grid, &mut out.tally)?
                 } else {
-                    let (c, hit) = self.sample(&self.camera.pixel_ray(i, j), &mut out.tally)?;
+                    let (x, y) = (f64::from(i) + 0.5, f64::from(j) + 0.5);
+                    let (c, hit) = self.sample(x, y, &mut out.tally)?;
                     out.centre
                         .push(hit.map(|h| (h.t as f32, h.normal.map(|c| c as f32))));
                     if grid > 1 {
@@ -211,6 +252,7 @@ pub fn render(
     let (w, h) = (camera.width(), camera.height());
     let caster = Caster {
         finder: HitFinder::new(surface, opts.tracer),
+        footprint: BlockFootprint::new(surface, camera),
         camera,
         opts,
         shadow_offset: surface.lattice().spacing(),
@@ -304,6 +346,7 @@ pub fn render(
         supersampled,
         missed_box: tally.missed_box,
         empty_blocks: tally.empty_blocks,
+        outside_footprint: tally.outside_footprint,
     };
     Ok((frame, stats))
 }

@@ -20,6 +20,8 @@ pub struct Occupancy {
     block: f64,
     dims: [usize; 3],
     occupied: Vec<bool>,
+    /// Indices of the occupied blocks with an empty face neighbour or on the grid's side.
+    boundary: Vec<usize>,
 }
 
 impl Occupancy {
@@ -58,11 +60,13 @@ impl Occupancy {
                 }
             }
         }
+        let boundary = boundary(dims, &occupied);
         Occupancy {
             lo,
             block,
             dims,
             occupied,
+            boundary,
         }
     }
 
@@ -77,6 +81,20 @@ impl Occupancy {
     /// Fraction of blocks that are occupied.
     pub fn fill(&self) -> f64 {
         self.occupied.iter().filter(|&&b| b).count() as f64 / self.occupied.len() as f64
+    }
+
+    /// The occupied blocks that have an empty face neighbour or lie on the grid's side
+    /// (see `boundary`), for `block_box`.
+    pub fn boundary_blocks(&self) -> &[usize] {
+        &self.boundary
+    }
+
+    /// Block b's box (lo, hi), lattice units.
+    pub fn block_box(&self, b: usize) -> ([f64; 3], [f64; 3]) {
+        let [nx, ny, _] = self.dims;
+        let idx = [b % nx, (b / nx) % ny, b / (nx * ny)];
+        let lo = [0, 1, 2].map(|a| self.lo[a] + idx[a] as f64 * self.block);
+        (lo, lo.map(|c| c + self.block))
     }
 
     /// Where the ray o + t·d (lattice units) enters the first occupied block within
@@ -106,14 +124,25 @@ impl Occupancy {
                 t_delta[a] = self.block * inv.abs();
             }
         }
-        let mut t = ta;
+        // The entry into block idx, from its own faces rather than the walk's running sum:
+        // the same value wherever the walk started (see `first_hit_in_span`).
+        let entry = |idx: [i64; 3]| {
+            let mut t = ta;
+            for a in 0..3 {
+                if step[a] != 0 {
+                    let face = self.lo[a] + (idx[a] + (step[a] < 0) as i64) as f64 * self.block;
+                    t = t.max((face - o[a]) / d[a]);
+                }
+            }
+            t
+        };
         // At most one step per block along each axis.
         let bound = self.dims.iter().sum::<usize>() as u64 + 3;
         for empty in 0..bound {
             let k =
                 (idx[2] as usize * self.dims[1] + idx[1] as usize) * self.dims[0] + idx[0] as usize;
             if self.occupied[k] {
-                return Some((t, empty));
+                return Some((entry(idx), empty));
             }
             let axis = if t_next[0] <= t_next[1] && t_next[0] <= t_next[2] {
                 0
@@ -122,7 +151,7 @@ impl Occupancy {
             } else {
                 2
             };
-            t = t_next[axis];
+            let t = t_next[axis];
             idx[axis] += step[axis];
             if t >= tb || idx[axis] < 0 || idx[axis] >= self.dims[axis] as i64 {
                 return None;
@@ -131,4 +160,33 @@ impl Occupancy {
         }
         None
     }
+}
+
+/// The occupied blocks (indices) that have an empty face neighbour or lie on the grid's
+/// side. A ray from outside the occupied blocks enters them, and leaves them for the last
+/// time, through such a block: the block walk moves face to face, so the block before the
+/// first occupied one is an empty face neighbour or outside the grid.
+fn boundary(dims: [usize; 3], occupied: &[bool]) -> Vec<usize> {
+    let [nx, ny, nz] = dims;
+    let at = |i: usize, j: usize, k: usize| occupied[(k * ny + j) * nx + i];
+    let mut out = Vec::new();
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let side = i == 0 || j == 0 || k == 0 || i + 1 == nx || j + 1 == ny || k + 1 == nz;
+                if at(i, j, k)
+                    && (side
+                        || !at(i - 1, j, k)
+                        || !at(i + 1, j, k)
+                        || !at(i, j - 1, k)
+                        || !at(i, j + 1, k)
+                        || !at(i, j, k - 1)
+                        || !at(i, j, k + 1))
+                {
+                    out.push((k * ny + j) * nx + i);
+                }
+            }
+        }
+    }
+    out
 }

@@ -1,0 +1,91 @@
+//! The occupied blocks' screen footprint leaves every camera ray's hit as it was: a ray
+//! outside the footprint hits nothing, and a ray traced only over its bin's span hits the
+//! same point with the same normal as one traced over the whole box.
+
+use latticeray::job::pipeline::{build_surface, lattice_volume};
+use latticeray::job::{load_volume, Scene};
+use latticeray::render::antialias::sample_positions;
+use latticeray::render::{BlockFootprint, Camera, HitFinder};
+use serde_json::{json, Value};
+
+fn check(scene: Value) -> (usize, usize) {
+    let scene = Scene::from_json(&scene.to_string()).unwrap();
+    let input = load_volume(&scene.volume).unwrap();
+    let (volume, _) = lattice_volume(&input, &scene).unwrap();
+    let surface = build_surface(&input, &volume, &scene, &mut Default::default()).unwrap();
+    let (w, h) = (scene.image.width, scene.image.height);
+    let camera = Camera::new(&scene.camera, w, h).unwrap();
+    let footprint = BlockFootprint::new(&surface, &camera).expect("the eye is well outside");
+    let finder = HitFinder::new(&surface, scene.tracer);
+    let (mut outside, mut hits) = (0, 0);
+    for j in 0..h {
+        for i in 0..w {
+            for [x, y] in sample_positions(i, j, 2) {
+                let ray = camera.ray_at(x, y);
+                let whole = finder
+                    .first_hit(ray.origin, ray.direction, 0.0, f64::INFINITY)
+                    .unwrap();
+                match footprint.span(x, y) {
+                    None => {
+                        outside += 1;
+                        assert!(whole.hit.is_none(), "({x}, {y}) outside hits {whole:?}");
+                    }
+                    Some(span) => {
+                        let part = finder
+                            .first_hit_in_span(ray.origin, ray.direction, span)
+                            .unwrap();
+                        assert_eq!(part.hit, whole.hit, "({x}, {y}) span {span:?}");
+                        assert!(part.steps <= whole.steps);
+                        hits += part.hit.is_some() as usize;
+                    }
+                }
+            }
+        }
+    }
+    (outside, hits)
+}
+
+fn scene(kind: &str, tracer: &str, camera: Value) -> Value {
+    json!({
+        "volume": {"synthetic": {"kind": "phantom", "size": [40, 40, 40]}},
+        "lattice": {"kind": kind, "density": 1},
+        "iso": 0.1,
+        "tracer": tracer,
+        "camera": camera,
+        "image": {"width": 48, "height": 40}
+    })
+}
+
+#[test]
+fn the_footprint_changes_no_hit() {
+    let perspective = json!({"eye": [95, -60, 50], "target": [19.5, 19.5, 19.5], "fov_deg": 30});
+    let ortho = json!({"eye": [70, -50, 40], "target": [19.5, 19.5, 19.5],
+                       "projection": "orthographic", "height": 60});
+    for kind in ["cc", "bcc", "fcc"] {
+        for tracer in ["line", "walk"] {
+            for camera in [&perspective, &ortho] {
+                let (outside, hits) = check(scene(kind, tracer, camera.clone()));
+                // Both kinds of ray are there: the check can fail either way.
+                assert!(
+                    outside > 1000 && hits > 1000,
+                    "{kind} {tracer}: {outside} {hits}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn no_footprint_for_an_eye_among_the_blocks() {
+    let s = scene(
+        "bcc",
+        "line",
+        json!({"eye": [19.5, 19.5, 19.5], "target": [40, 19.5, 19.5], "fov_deg": 60}),
+    );
+    let scene = Scene::from_json(&s.to_string()).unwrap();
+    let input = load_volume(&scene.volume).unwrap();
+    let (volume, _) = lattice_volume(&input, &scene).unwrap();
+    let surface = build_surface(&input, &volume, &scene, &mut Default::default()).unwrap();
+    let camera = Camera::new(&scene.camera, 16, 16).unwrap();
+    assert!(BlockFootprint::new(&surface, &camera).is_none());
+}
