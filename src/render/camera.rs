@@ -215,11 +215,15 @@ impl Camera {
 }
 
 impl Camera {
-    /// A rectangle of the image (x0, x1, y0, y1, as `ray_at` takes them) holding the image
-    /// of the ball of `radius` about `centre`, and the range of ray parameter (t0, t1) at
-    /// which the camera's rays meet the ball. None for perspective when the ball is not
-    /// wholly in front of the eye.
-    pub fn project_ball(&self, centre: [f64; 3], radius: f64) -> Option<BallImage> {
+    /// A rectangle of the image (as `ray_at` takes x and y) holding the image of the
+    /// axis-aligned box [lo, hi], and the range of ray parameter at which the camera's
+    /// rays can meet the box. The rectangle is the image of the box's circumscribed ball
+    /// (one projection instead of eight corners'); the range is the box's own. None for
+    /// perspective when the ball is not wholly in front of the eye.
+    pub fn project_box(&self, lo: [f64; 3], hi: [f64; 3]) -> Option<BoxImage> {
+        let centre = [0, 1, 2].map(|a| (lo[a] + hi[a]) / 2.0);
+        let half = [0, 1, 2].map(|a| (hi[a] - lo[a]) / 2.0);
+        let radius = dot(half, half).sqrt();
         let rel = sub(centre, self.eye);
         let (cr, cu, cf) = (
             dot(rel, self.right),
@@ -238,20 +242,28 @@ impl Camera {
                 // whose numerator is at most R·√(cf² + cr²) (Cauchy–Schwarz) and whose
                 // denominator is at least cf·(cf − R).
                 let den = cf * (cf - radius);
-                let dist = dot(rel, rel).sqrt();
+                // The nearest point of the box, which need not be a corner, and the
+                // farthest, which is one.
+                let gap = [0, 1, 2].map(|a| (rel[a].abs() - half[a]).max(0.0));
+                let reach = [0, 1, 2].map(|a| rel[a].abs() + half[a]);
                 (
                     cr / cf,
                     cu / cf,
                     radius * (cf * cf + cr * cr).sqrt() / den,
                     radius * (cf * cf + cu * cu).sqrt() / den,
-                    dist - radius,
-                    dist + radius,
+                    dot(gap, gap).sqrt(),
+                    dot(reach, reach).sqrt(),
                 )
             }
-            Projection::Orthographic => (cr, cu, radius, radius, cf - radius, cf + radius),
+            Projection::Orthographic => {
+                // The ray parameter is the depth along f: over the box, cf ± Σ half·|f|.
+                let f = self.forward;
+                let spread = half[0] * f[0].abs() + half[1] * f[1].abs() + half[2] * f[2].abs();
+                (cr, cu, radius, radius, cf - spread, cf + spread)
+            }
         };
         let (x, y) = (w / 2.0 + sx * per_unit, h / 2.0 - sy * per_unit);
-        Some(BallImage {
+        Some(BoxImage {
             x: (x - ex * per_unit, x + ex * per_unit),
             y: (y - ey * per_unit, y + ey * per_unit),
             t: (t0, t1),
@@ -259,13 +271,13 @@ impl Camera {
     }
 }
 
-/// Where a ball appears to a camera (`Camera::project_ball`).
+/// Where a box appears to a camera (`Camera::project_box`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BallImage {
+pub struct BoxImage {
     /// Image x range, as `Camera::ray_at` takes it.
     pub x: (f64, f64),
     pub y: (f64, f64),
-    /// Ray parameter range in which the camera's rays can meet the ball.
+    /// Ray parameter range in which the camera's rays can meet the box.
     pub t: (f64, f64),
 }
 
@@ -473,7 +485,7 @@ mod tests {
     }
 
     #[test]
-    fn a_ball_is_seen_only_inside_its_image_rectangle() {
+    fn a_box_is_seen_only_inside_its_image_rectangle() {
         let ortho = CameraSpec {
             projection: Projection::Orthographic,
             fov_deg: None,
@@ -481,10 +493,14 @@ mod tests {
             ..spec()
         };
         let (w, h) = (40u32, 30u32);
+        let boxes = [
+            ([0.2, -0.3, 0.0], [0.8, 0.3, 0.5]),
+            ([1.5, 2.0, -2.5], [2.7, 3.1, -1.2]),
+        ];
         for s in [spec(), ortho] {
             let c = Camera::new(&s, w, h).unwrap();
-            for (centre, r) in [([0.5, 0.0, 0.3], 0.4), ([2.0, 3.0, -1.5], 1.1)] {
-                let img = c.project_ball(centre, r).unwrap();
+            for (lo, hi) in boxes {
+                let img = c.project_box(lo, hi).unwrap();
                 let mut seen = 0;
                 for k in 0..(8 * w * 8 * h) {
                     let (x, y) = (
@@ -492,15 +508,12 @@ mod tests {
                         (k / (8 * w)) as f64 / 8.0 + 0.01,
                     );
                     let ray = c.ray_at(x, y);
-                    // |o + t·d − c|² = r²: t² + 2b·t + q = 0.
-                    let oc = sub(ray.origin, centre);
-                    let (b, q) = (dot(oc, ray.direction), dot(oc, oc) - r * r);
-                    if b * b - q < 0.0 {
+                    let Some((t0, t1)) =
+                        crate::lattice::clip_ray_to_box(ray.origin, ray.direction, lo, hi, 0.0)
+                    else {
                         continue;
-                    }
+                    };
                     seen += 1;
-                    let root = (b * b - q).sqrt();
-                    let (t0, t1) = (-b - root, -b + root);
                     assert!(img.x.0 <= x && x <= img.x.1, "{s:?} x {x} {img:?}");
                     assert!(img.y.0 <= y && y <= img.y.1, "{s:?} y {y} {img:?}");
                     assert!(
@@ -508,11 +521,13 @@ mod tests {
                         "{t0} {t1} {img:?}"
                     );
                 }
-                assert!(seen > 10, "{s:?}: the ball is in view");
+                assert!(seen > 10, "{s:?}: the box is in view");
             }
         }
-        // A ball reaching behind a perspective eye has no bounded image.
+        // A box reaching behind a perspective eye has no bounded image.
         let c = Camera::new(&spec(), 8, 8).unwrap();
-        assert!(c.project_ball([0.0, -9.5, 0.0], 1.0).is_none());
+        assert!(c
+            .project_box([-1.0, -10.5, -1.0], [1.0, -9.5, 1.0])
+            .is_none());
     }
 }

@@ -109,12 +109,7 @@ impl BlockFootprint {
                 let mut bins = Bins::new(cols, rows);
                 for &b in chunk {
                     let (lo, hi) = occupancy.block_box(b);
-                    let (lo, hi) = (lattice.to_world(lo), lattice.to_world(hi));
-                    let centre = [0, 1, 2].map(|a| (lo[a] + hi[a]) / 2.0);
-                    // The block's circumscribed ball: one projection instead of eight
-                    // corners' (the footprint took a third of a Marschner–Lobb frame).
-                    let radius = (hi[0] - lo[0]) * 0.5 * 3f64.sqrt();
-                    let img = camera.project_ball(centre, radius)?;
+                    let img = camera.project_box(lattice.to_world(lo), lattice.to_world(hi))?;
                     // Widened by rounding's worth so that no ray that meets the block is
                     // left out.
                     let slack = 1e-6 * (1.0 + img.x.0.abs().max(img.x.1.abs()));
@@ -143,8 +138,9 @@ impl BlockFootprint {
     #[inline]
     pub fn span(&self, x: f64, y: f64) -> Option<(f64, f64)> {
         let b = &self.bins;
-        let c = ((x / BIN as f64) as usize).min(b.cols - 1);
-        let r = ((y / BIN as f64) as usize).min(b.rows - 1);
+        let per_px = 1.0 / BIN as f64;
+        let c = ((x * per_px) as usize).min(b.cols - 1);
+        let r = ((y * per_px) as usize).min(b.rows - 1);
         let k = r * b.cols + c;
         let near = b.near[k];
         near.is_finite()

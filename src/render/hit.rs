@@ -261,10 +261,7 @@ impl<'a> HitFinder<'a> {
             (origin[1] + tc * dir[1] - centre[1]) / a,
             (origin[2] + tc * dir[2] - centre[2]) / a,
         ];
-        let q0 = model.value(wc);
-        let qp = model.value(add(wc, dir));
-        let qm = model.value(add(wc, scale(dir, -1.0)));
-        let (qa, qb, qc) = ((qp + qm) / 2.0 - q0, (qp - qm) / 2.0, q0);
+        let [qa, qb, qc] = model.along(wc, dir);
         let roots = quadratic_roots(qa, qb, qc);
         let mut best: Option<f64> = None;
         for r in roots.into_iter().flatten() {

@@ -19,6 +19,9 @@ use super::{Frame, RenderError};
 /// Side of the square tiles the frame is rendered in, pixels.
 const TILE: u32 = 16;
 
+/// Tiles rendered in parallel between two writes into the frame, at least.
+const BATCH_TILES: u32 = 256;
+
 /// How to render one frame.
 pub struct RenderOptions<'a> {
     pub tracer: Tracer,
@@ -286,15 +289,21 @@ pub fn render(
     let mut tally = Tally::default();
     let mut hits = 0;
     // Square tiles rather than rows: neighbouring rays touch the same band cells and
-    // models, so a tile's rays find them in cache. One strip of tiles at a time is
-    // rendered in parallel and written into the frame, so nothing but the frame grows
-    // with the image (per-pixel hit records for the whole frame took 9.5 GB at 8192²).
-    for ty in 0..tiles_y {
-        let strip: Vec<TileOut> = (0..tiles_x)
+    // models, so a tile's rays find them in cache. A batch of whole strips of tiles at a
+    // time is rendered in parallel and written into the frame, so nothing but the frame
+    // grows with the image (per-pixel hit records for the whole frame took 9.5 GB at
+    // 8192²). A batch holds at least BATCH_TILES tiles: with one strip a batch, the
+    // threads waited for each other 16 times a 256² frame (1 thread took 1.75× as long
+    // as 2, not 2×).
+    let strips_per_batch = BATCH_TILES.div_ceil(tiles_x).max(1);
+    for ty0 in (0..tiles_y).step_by(strips_per_batch as usize) {
+        let ty1 = (ty0 + strips_per_batch).min(tiles_y);
+        let batch: Vec<TileOut> = (ty0 * tiles_x..ty1 * tiles_x)
             .into_par_iter()
-            .map(|tx| caster.tile(tx, ty, grid, keep_centre))
+            .map(|k| caster.tile(k % tiles_x, k / tiles_x, grid, keep_centre))
             .collect::<Result<_, RenderError>>()?;
-        for (tx, tile) in (0..tiles_x).zip(strip) {
+        for (k, tile) in (ty0 * tiles_x..).zip(batch) {
+            let (tx, ty) = (k % tiles_x, k / tiles_x);
             tally = tally.add(tile.tally);
             hits += tile.hits;
             let mut k = 0;
@@ -306,7 +315,7 @@ pub fn render(
                 }
             }
         }
-        report(ty + 1)?;
+        report(ty1)?;
     }
     let mut supersampled = if grid > 1 { w as u64 * h as u64 } else { 0 };
     if adaptive {

@@ -107,6 +107,16 @@ impl Iterator for LightIter<'_> {
     }
 }
 
+/// x^e for the specular lobe: by squarings for the usual whole exponents (`powf` was 2 %
+/// of a frame's instructions), else `powf`.
+fn blinn_power(x: f64, e: f64) -> f64 {
+    if e.fract() == 0.0 && e <= 256.0 {
+        x.powi(e as i32)
+    } else {
+        x.powf(e)
+    }
+}
+
 /// The scene's `"material"`: base colour (linear RGB in [0, 1]) and the Phong weights.
 /// Defaults: light grey 0.8, ambient 0.1, diffuse 0.8, specular 0.3, shininess 32.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -213,7 +223,7 @@ pub fn shade_shadowed(
         // Blinn–Phong half vector; l + v = 0 (light exactly behind the eye's view) has none.
         if let Some(half) = normalize(super::vec3::add(light.direction, view_dir)) {
             let n_dot_h = dot(normal, half).max(0.0);
-            specular += strength * material.specular * n_dot_h.powf(material.shininess);
+            specular += strength * material.specular * blinn_power(n_dot_h, material.shininess);
         }
     }
     let c = scale(material.color, diffuse);
@@ -240,6 +250,19 @@ pub fn background_rgb8(background: &Background) -> [u8; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn blinn_power_agrees_with_powf() {
+        for x in [0.0, 0.3, 0.77, 0.999, 1.0] {
+            for e in [1.0, 16.0, 32.0, 33.5, 300.0] {
+                let (a, b) = (blinn_power(x, e), f64::powf(x, e));
+                assert!(
+                    (a - b).abs() <= 1e-12 * b.max(1e-300),
+                    "{x}^{e}: {a} vs {b}"
+                );
+            }
+        }
+    }
 
     const UP: [f64; 3] = [0.0, 0.0, 1.0];
 

@@ -41,6 +41,22 @@ impl LocalModel {
             + c[9] * w[1] * w[2]
     }
 
+    /// m(w + s·d) = A·s² + B·s + C as [A, B, C]: the model along a line, with the
+    /// coefficients widened once (three evaluations cost twice as much in a frame).
+    #[inline]
+    pub fn along(&self, w: [f64; 3], d: [f64; 3]) -> [f64; 3] {
+        let c = self.coeffs.map(|v| v as f64);
+        // H·d, H = [[hxx, hxy, hxz], [hxy, hyy, hyz], [hxz, hyz, hzz]].
+        let hd = [
+            c[4] * d[0] + c[7] * d[1] + c[8] * d[2],
+            c[7] * d[0] + c[5] * d[1] + c[9] * d[2],
+            c[8] * d[0] + c[9] * d[1] + c[6] * d[2],
+        ];
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let g = [c[1], c[2], c[3]];
+        [0.5 * dot(d, hd), dot(g, d) + dot(w, hd), self.value(w)]
+    }
+
     /// ∇m(w), per cube side.
     #[inline]
     pub fn gradient(&self, w: [f64; 3]) -> [f64; 3] {
@@ -227,5 +243,24 @@ impl ModelFit {
             *c = v as f32;
         }
         Some(LocalModel { coeffs })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn along_is_the_model_on_the_line() {
+        let m = LocalModel {
+            coeffs: [0.3, -0.7, 0.2, 1.1, 0.9, -0.4, 0.6, 0.25, -0.35, 0.15],
+        };
+        let (w, d) = ([0.2, -0.5, 0.4], [0.6, -0.3, 0.74]);
+        let [a, b, c] = m.along(w, d);
+        for s in [-1.5, -0.2, 0.0, 0.7, 2.0] {
+            let p = [0, 1, 2].map(|k| w[k] + s * d[k]);
+            let direct = m.value(p);
+            assert!((a * s * s + b * s + c - direct).abs() < 1e-9, "s {s}");
+        }
     }
 }
