@@ -191,6 +191,11 @@ impl SurfaceBand {
         self.coefficient(p).map(dequantize)
     }
 
+    /// Every band cell's packed point, in slot order.
+    pub fn keys(&self) -> &[BandKey] {
+        &self.keys
+    }
+
     pub fn point(&self, slot: usize) -> [i64; 3] {
         unpack(self.keys[slot])
     }

@@ -191,10 +191,8 @@ impl Surface {
 
     /// The coarse occupancy of the band (see `Occupancy`), built on first use.
     pub fn occupancy(&self) -> &Occupancy {
-        self.occupancy.get_or_init(|| {
-            let points: Vec<[i64; 3]> = self.band.points().collect();
-            Occupancy::new(&points, self.lattice.kind.coset_stride() as f64)
-        })
+        self.occupancy
+            .get_or_init(|| Occupancy::new(&self.band, self.lattice.kind.coset_stride()))
     }
 
     /// The outward unit normal at band cell p, from its local model at its centre.

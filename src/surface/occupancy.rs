@@ -7,10 +7,12 @@
 
 use crate::lattice::clip_ray_to_box;
 
+use super::band::{unpack, SurfaceBand};
+
 /// Side of a block, in cube sides. Measured with callgrind: 2 takes 6 % fewer instructions
 /// than 4 on Marschner–Lobb (BCC 256²) and 12 % fewer on the paper's case (a thinner
 /// occupied shell to trace through); 1 was slower again in wall time.
-const BLOCK_CUBES: f64 = 2.0;
+const BLOCK_CUBES: i64 = 2;
 
 #[derive(Debug, Clone)]
 pub struct Occupancy {
@@ -26,40 +28,50 @@ pub struct Occupancy {
 
 impl Occupancy {
     /// The grid over the band's bounding box, one unit wider each side, for a lattice of
-    /// `stride` lattice units per cube side.
-    pub fn new(band: &[[i64; 3]], stride: f64) -> Self {
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for p in band {
+    /// `stride` lattice units per cube side. Integer arithmetic: the float version took
+    /// 100 M instructions of the first Marschner–Lobb frame (BCC 256²), this one 45 M. Serial on
+    /// purpose: it runs inside `Surface::occupancy`'s once-lock, and a rayon join in there
+    /// deadlocked two jobs sharing a surface (a worker stole the other job's task, which
+    /// then waited on the lock its own thread held).
+    pub fn new(band: &SurfaceBand, stride: i64) -> Self {
+        let keys = band.keys();
+        let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
+        for &k in keys {
+            let p = unpack(k);
             for a in 0..3 {
-                lo[a] = lo[a].min(p[a] as f64 - 1.0);
-                hi[a] = hi[a].max(p[a] as f64 + 1.0);
+                lo[a] = lo[a].min(p[a] - 1);
+                hi[a] = hi[a].max(p[a] + 1);
             }
         }
-        if band.is_empty() {
-            (lo, hi) = ([0.0; 3], [1.0; 3]);
+        if keys.is_empty() {
+            (lo, hi) = ([0; 3], [1; 3]);
         }
         let block = BLOCK_CUBES * stride;
-        let dims = [0, 1, 2].map(|a| (((hi[a] - lo[a]) / block).ceil() as usize).max(1));
+        debug_assert!(block.count_ones() == 1, "a block is a power of two units");
+        let log_block = block.trailing_zeros();
+        let dims =
+            [0, 1, 2].map(|a| (((hi[a] - lo[a]) as u64).div_ceil(block as u64)).max(1) as usize);
+        // Floor division by a power of two is an arithmetic shift.
+        let cell =
+            |x: i64, a: usize| ((x - lo[a]) >> log_block).clamp(0, dims[a] as i64 - 1) as usize;
         let mut occupied = vec![false; dims[0] * dims[1] * dims[2]];
-        let cell = |x: f64, a: usize| {
-            ((x - lo[a]) / block)
-                .floor()
-                .clamp(0.0, (dims[a] - 1) as f64) as usize
-        };
-        for p in band {
-            let (mut b0, mut b1) = ([0; 3], [0; 3]);
-            for a in 0..3 {
-                b0[a] = cell(p[a] as f64 - stride, a);
-                b1[a] = cell(p[a] as f64 + stride, a);
-            }
-            for k in b0[2]..=b1[2] {
-                for j in b0[1]..=b1[1] {
-                    for i in b0[0]..=b1[0] {
-                        occupied[(k * dims[1] + j) * dims[0] + i] = true;
-                    }
+        for &k in keys {
+            let p = unpack(k);
+            let (i0, i1) = (cell(p[0] - stride, 0), cell(p[0] + stride, 0));
+            let (j0, j1) = (cell(p[1] - stride, 1), cell(p[1] + stride, 1));
+            let (k0, k1) = (cell(p[2] - stride, 2), cell(p[2] + stride, 2));
+            // p ± stride spans one block side, so it meets one or two blocks per axis:
+            // the corners of that range cover it (a loop became a memset call a row, a
+            // quarter of the build).
+            for k in [k0, k1] {
+                for j in [j0, j1] {
+                    let row = (k * dims[1] + j) * dims[0];
+                    occupied[row + i0] = true;
+                    occupied[row + i1] = true;
                 }
             }
         }
+        let (lo, block) = (lo.map(|c| c as f64), block as f64);
         let boundary = boundary(dims, &occupied);
         Occupancy {
             lo,
