@@ -14,7 +14,7 @@ pub use error::LatticeError;
 pub use geometry::{clip_ray_to_box, nearest, Lattice, MAX_COORD};
 pub use kind::LatticeKind;
 pub use line::{trace_segment, DiscreteLine, SegmentLine, Tracer};
-pub use storage::{Coset, LatticeGrid, LatticeLayout};
+pub use storage::{Coset, LatticeGrid, LatticeLayout, StorageWindow};
 pub use walk::CellWalk;
 
 /// One point visited by a tracer, and the ray parameter at which the tracer moved there

@@ -157,6 +157,68 @@ impl LatticeLayout {
     }
 }
 
+/// Fixed lattice offsets (taps) around a centre, as storage offsets: where the centre's
+/// taps all lie inside the box, each tap's coset holds the point at the centre's sub-grid
+/// coordinates, so its storage index is that point's plus a constant. A gather is then one
+/// addition a tap instead of a full index computation.
+#[derive(Debug, Clone)]
+pub struct StorageWindow {
+    /// Per coset of the centre: per tap, the coset it falls in and its storage offset.
+    steps: Vec<Vec<(usize, isize)>>,
+    /// The largest |offset| component: the box margin a centre needs.
+    reach: i64,
+}
+
+impl StorageWindow {
+    pub fn new(layout: &LatticeLayout, offsets: &[[i64; 3]]) -> Self {
+        let steps = (0..layout.cosets().len())
+            .map(|c| {
+                layout
+                    .offset_steps(c, offsets)
+                    .into_iter()
+                    .map(|(c2, d)| {
+                        let n = layout.cosets()[c2].dims;
+                        let delta = (d[2] * n[1] as i64 + d[1]) * n[0] as i64 + d[0];
+                        (c2, delta as isize)
+                    })
+                    .collect()
+            })
+            .collect();
+        let reach = offsets.iter().flatten().fold(0, |m, c| m.max(c.abs()));
+        StorageWindow { steps, reach }
+    }
+
+    /// The storage indices of p's taps, in the order given to `new`, when p and all its
+    /// taps lie inside the box of `layout` (the layout given to `new`); else None.
+    #[inline]
+    pub fn indices<'a>(
+        &'a self,
+        layout: &LatticeLayout,
+        p: [i64; 3],
+    ) -> Option<impl Iterator<Item = usize> + 'a> {
+        let (lo, hi, r) = (layout.lo(), layout.hi(), self.reach);
+        if !(0..3).all(|a| lo[a] <= p[a] - r && p[a] + r <= hi[a]) {
+            return None;
+        }
+        let i = layout.index(p)?;
+        let c = layout.kind().coset_of(p);
+        let cosets = layout.cosets();
+        let local = i - cosets[c].base;
+        let (x, rest) = (local % cosets[c].dims[0], local / cosets[c].dims[0]);
+        let (y, z) = (rest % cosets[c].dims[1], rest / cosets[c].dims[1]);
+        // At most four cosets (FCC); no allocation per centre.
+        let mut origin = [0usize; 4];
+        for (o, q) in origin.iter_mut().zip(cosets) {
+            *o = q.base + (z * q.dims[1] + y) * q.dims[0] + x;
+        }
+        Some(
+            self.steps[c]
+                .iter()
+                .map(move |&(c2, d)| (origin[c2] as isize + d) as usize),
+        )
+    }
+}
+
 /// A value of type `T` at every lattice point of a layout.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LatticeGrid<T> {

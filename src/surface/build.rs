@@ -137,13 +137,14 @@ impl Surface {
             .collect();
         let band = SurfaceBand::new(lattice.kind, cells);
         classification.mark_band(band.points());
+        let model_fit = ModelFit::new(&lattice, classification.layout(), &band);
         Surface {
             lattice,
             classification,
             models: (0..band.len()).map(|_| OnceLock::new()).collect(),
             occupancy: OnceLock::new(),
             band,
-            model_fit: ModelFit::new(&lattice),
+            model_fit,
             fallback_cells: distances.iter().filter(|d| d.is_none()).count(),
             reclassified: false,
         }
@@ -204,7 +205,10 @@ impl Surface {
     /// classification.
     pub fn bytes(&self) -> (usize, usize) {
         let models = self.models.capacity() * std::mem::size_of::<OnceLock<Option<LocalModel>>>();
-        (self.band.bytes() + models, self.classification.bytes())
+        (
+            self.band.bytes() + models + self.model_fit.bytes(),
+            self.classification.bytes(),
+        )
     }
 }
 

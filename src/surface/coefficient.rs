@@ -23,6 +23,6 @@ pub fn dequantize(q: i8) -> f64 {
 }
 
 /// Whether a coefficient is at either end of the range (its distance is only a bound).
-pub fn is_saturated(q: i8) -> bool {
+pub const fn is_saturated(q: i8) -> bool {
     q == i8::MIN || q == i8::MAX
 }

@@ -8,7 +8,7 @@
 //! (LATTICE_NOTES.md measured both); where too few cells surround a cell the fit falls
 //! back to a plane. Models are fitted lazily, once per band cell, and cached.
 
-use crate::lattice::Lattice;
+use crate::lattice::{Lattice, LatticeGrid, LatticeLayout, StorageWindow};
 
 use super::band::SurfaceBand;
 use super::coefficient::{dequantize, is_saturated};
@@ -83,7 +83,16 @@ pub struct ModelFit {
     /// Σ over every tap of its outer product: the normal matrix when every neighbour is a
     /// usable band cell.
     full: [f64; PACKED],
+    /// Every sample's coefficient, NOT_BAND where it is not a band cell: a fit whose
+    /// neighbourhood lies inside the box reads its taps from here at fixed storage offsets
+    /// (`StorageWindow`). The band's own look-up took 4 k of a fit's 13.5 k instructions.
+    coefficients: LatticeGrid<i8>,
+    window: StorageWindow,
 }
+
+/// A sample that is not a band cell. Fits skip it as they skip a saturated coefficient.
+const NOT_BAND: i8 = i8::MIN;
+const _: () = assert!(is_saturated(NOT_BAND), "a fit skips a non-band sample");
 
 /// Neighbours of a fit at most (FCC within 2.1 cube sides has about 160).
 const MAX_TAPS: usize = 256;
@@ -116,7 +125,8 @@ fn monomials(w: [f64; 3]) -> [f64; 10] {
 }
 
 impl ModelFit {
-    pub fn new(lattice: &Lattice) -> Self {
+    /// The fit for `band` on a lattice whose samples have `layout`.
+    pub fn new(lattice: &Lattice, layout: &LatticeLayout, band: &SurfaceBand) -> Self {
         let per_cube = lattice.unit_length() / lattice.spacing();
         let reach = (MODEL_RADIUS / per_cube).ceil() as i64;
         let mut taps = Vec::new();
@@ -154,7 +164,42 @@ impl ModelFit {
                 *f += v;
             }
         }
-        ModelFit { taps, full }
+        // The samples' box widened by the fit's reach and the band's overhang (band cells
+        // just outside the box close objects that touch it): every fit then reads the dense
+        // grid, the box border's too (on Marschner–Lobb, whose object fills the box, half
+        // the fits are there).
+        let reach = taps
+            .iter()
+            .flat_map(|t| t.offset)
+            .fold(0, |m, c| m.max(c.abs()));
+        let margin = reach + 2 * lattice.kind.coset_stride();
+        let layout = LatticeLayout::new(
+            lattice.kind,
+            layout.lo().map(|c| c - margin),
+            layout.hi().map(|c| c + margin),
+        )
+        .expect("a widened box is not empty");
+        let layout = &layout;
+        let mut coefficients = vec![NOT_BAND; layout.len()];
+        for (p, &c) in band.points().zip(band.coefficients()) {
+            if let Some(i) = layout.index(p) {
+                coefficients[i] = c;
+            }
+        }
+        let coefficients = LatticeGrid::from_vec(layout.clone(), coefficients)
+            .expect("one coefficient per sample");
+        let offsets: Vec<[i64; 3]> = taps.iter().map(|t| t.offset).collect();
+        ModelFit {
+            window: StorageWindow::new(layout, &offsets),
+            taps,
+            full,
+            coefficients,
+        }
+    }
+
+    /// Bytes held: the dense coefficients (one a sample) and the taps.
+    pub fn bytes(&self) -> usize {
+        self.coefficients.bytes() + self.taps.len() * std::mem::size_of::<Tap>()
     }
 
     /// The model of band cell p, or None where fewer than four unsaturated band cells
@@ -162,16 +207,30 @@ impl ModelFit {
     // Matrix code: row and column indices say more than iterator chains.
     #[allow(clippy::needless_range_loop)]
     pub fn fit(&self, band: &SurfaceBand, p: [i64; 3]) -> Option<LocalModel> {
+        // Each neighbour's coefficient (NOT_BAND where there is none).
+        let mut raw = [NOT_BAND; MAX_TAPS];
+        let layout = self.coefficients.layout();
+        match self.window.indices(layout, p) {
+            Some(indices) => {
+                let data = self.coefficients.data();
+                for (r, i) in raw.iter_mut().zip(indices) {
+                    *r = data[i];
+                }
+            }
+            // Near or outside the box: band cells outside it have no sample.
+            None => {
+                for (r, tap) in raw.iter_mut().zip(&self.taps) {
+                    let off = tap.offset;
+                    let q = [p[0] + off[0], p[1] + off[1], p[2] + off[2]];
+                    *r = band.coefficient(q).unwrap_or(NOT_BAND);
+                }
+            }
+        }
         // The usable band cells among the neighbours (NaN for the others).
         let mut value = [f64::NAN; MAX_TAPS];
         let mut atb = [0.0f64; 10];
         let mut count = 0;
-        for (tap, v) in self.taps.iter().zip(value.iter_mut()) {
-            let off = tap.offset;
-            let q = [p[0] + off[0], p[1] + off[1], p[2] + off[2]];
-            let Some(c) = band.coefficient(q) else {
-                continue;
-            };
+        for ((tap, v), &c) in self.taps.iter().zip(value.iter_mut()).zip(&raw) {
             if is_saturated(c) {
                 continue;
             }

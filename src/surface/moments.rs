@@ -18,7 +18,7 @@
 //! ½ + ½·tanh(s/w), w = `edge_width` (1 world unit by default, the width of the synthetic
 //! volumes' edges and about that of a CT edge after resampling).
 
-use crate::lattice::{Lattice, LatticeGrid};
+use crate::lattice::{Lattice, LatticeGrid, StorageWindow};
 
 use super::estimator::Estimate;
 use super::solve::solve_spd;
@@ -55,8 +55,6 @@ pub struct MomentOperator {
     taps: Vec<Tap>,
     /// `basis` of each tap, in tap order.
     bases: Vec<Basis>,
-    /// The largest |offset| component of the taps, lattice units.
-    reach: i64,
     radius: f64,
     ratio: f64,
     /// Σw of the window.
@@ -129,7 +127,6 @@ impl MomentOperator {
         let s2: f64 = taps.iter().map(|t| t.w * t.x[0] * t.x[0]).sum();
         let mut op = MomentOperator {
             bases: taps.iter().map(basis).collect(),
-            reach,
             taps,
             radius,
             ratio: s0 / s2,
@@ -249,25 +246,11 @@ impl MomentOperator {
     /// The operator over one grid of values: each tap's place in storage, per coset, so a
     /// window wholly inside the box reads its samples by one addition each.
     pub fn window<'a>(&'a self, values: &'a LatticeGrid<f32>) -> MomentWindow<'a> {
-        let layout = values.layout();
         let offsets: Vec<[i64; 3]> = self.taps.iter().map(|t| t.offset).collect();
-        let steps = (0..layout.cosets().len())
-            .map(|c| {
-                layout
-                    .offset_steps(c, &offsets)
-                    .into_iter()
-                    .map(|(c2, d)| {
-                        let n = layout.cosets()[c2].dims;
-                        let delta = (d[2] * n[1] as i64 + d[1]) * n[0] as i64 + d[0];
-                        (c2, delta as isize)
-                    })
-                    .collect()
-            })
-            .collect();
         MomentWindow {
             op: self,
             values,
-            steps,
+            window: StorageWindow::new(values.layout(), &offsets),
         }
     }
 }
@@ -276,9 +259,7 @@ impl MomentOperator {
 pub struct MomentWindow<'a> {
     op: &'a MomentOperator,
     values: &'a LatticeGrid<f32>,
-    /// Per coset of the centre: per tap, the coset it falls in and its storage offset from
-    /// that coset's point at the centre's sub-grid coordinates.
-    steps: Vec<Vec<(usize, isize)>>,
+    window: StorageWindow,
 }
 
 impl MomentWindow<'_> {
@@ -289,29 +270,10 @@ impl MomentWindow<'_> {
         let op = self.op;
         let layout = self.values.layout();
         let data = self.values.data();
-        let r = op.reach;
-        let (lo, hi) = (layout.lo(), layout.hi());
-        let interior = (0..3).all(|a| lo[a] <= p[a] - r && p[a] + r <= hi[a]);
-        let m = match layout.index(p) {
-            Some(i) if interior => {
-                // Each tap's coset holds the point at the centre's sub-grid coordinates
-                // (the window is inside the box), so its index is that point's plus a
-                // constant.
-                let c = layout.kind().coset_of(p);
-                let cosets = layout.cosets();
-                let local = i - cosets[c].base;
-                let (x, rest) = (local % cosets[c].dims[0], local / cosets[c].dims[0]);
-                let (y, z) = (rest % cosets[c].dims[1], rest / cosets[c].dims[1]);
-                // At most four cosets (FCC); no allocation per cell.
-                let mut origin = [0usize; 4];
-                for (o, q) in origin.iter_mut().zip(cosets) {
-                    *o = q.base + (z * q.dims[1] + y) * q.dims[0] + x;
-                }
-                let values = self.steps[c]
-                    .iter()
-                    .map(|&(c2, d)| data[(origin[c2] as isize + d) as usize] as f64);
-                moments_of(values, &op.bases)
-            }
+        let inside = self.window.indices(layout, p);
+        let interior = inside.is_some();
+        let m = match inside {
+            Some(indices) => moments_of(indices.map(|i| data[i] as f64), &op.bases),
             _ => {
                 let at = |tap: &Tap| {
                     let q = [0, 1, 2].map(|a| p[a] + tap.offset[a]);

@@ -7,32 +7,62 @@
 pub(crate) fn solve_spd<const N: usize>(a: [[f64; N]; N], b: [f64; N]) -> Option<[f64; N]> {
     let scale = (0..N).fold(0.0f64, |m, i| m.max(a[i][i]));
     let mut l = [[0.0f64; N]; N];
+    // 1 / l[j][j]: one division per row instead of one per entry.
+    let mut inv = [0.0f64; N];
+    // Row slices and zipped dot products rather than indexed inner loops: no bounds checks
+    // and no range iterators in the inner loop (a third of a 10×10 solve's instructions).
     for i in 0..N {
-        for j in 0..=i {
-            let mut s = a[i][j];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
-            }
-            if i == j {
-                if s <= 1e-12 * scale {
-                    return None;
-                }
-                l[i][i] = s.sqrt();
-            } else {
-                l[i][j] = s / l[j][j];
-            }
+        let (done, rest) = l.split_at_mut(i);
+        let row = &mut rest[0];
+        for j in 0..i {
+            let s = a[i][j] - dot(&row[..j], &done[j][..j]);
+            row[j] = s * inv[j];
         }
+        let s = a[i][i] - dot(&row[..i], &row[..i]);
+        if s <= 1e-12 * scale {
+            return None;
+        }
+        row[i] = s.sqrt();
+        inv[i] = 1.0 / row[i];
     }
     // L y = b, then Lᵀ x = y.
     let mut y = [0.0f64; N];
     for i in 0..N {
-        let s: f64 = (0..i).map(|k| l[i][k] * y[k]).sum();
-        y[i] = (b[i] - s) / l[i][i];
+        y[i] = (b[i] - dot(&l[i][..i], &y[..i])) * inv[i];
     }
     let mut x = [0.0f64; N];
     for i in (0..N).rev() {
         let s: f64 = (i + 1..N).map(|k| l[k][i] * x[k]).sum();
-        x[i] = (y[i] - s) / l[i][i];
+        x[i] = (y[i] - s) * inv[i];
     }
     Some(x)
+}
+
+#[inline(always)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_a_known_system_and_rejects_a_singular_one() {
+        // A = Mᵀ M + I for a fixed M, x known.
+        let m = [[1.0, 2.0, 0.5], [0.0, 1.0, -1.0], [3.0, 0.2, 1.0]];
+        let mut a = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                a[i][j] = (0..3).map(|k| m[k][i] * m[k][j]).sum::<f64>() + (i == j) as u8 as f64;
+            }
+        }
+        let x = [0.7, -1.3, 2.1];
+        let b = [0, 1, 2].map(|i| (0..3).map(|j| a[i][j] * x[j]).sum::<f64>());
+        let got = solve_spd::<3>(a, b).unwrap();
+        for i in 0..3 {
+            assert!((got[i] - x[i]).abs() < 1e-12, "{got:?}");
+        }
+        assert!(solve_spd::<2>([[1.0, 1.0], [1.0, 1.0]], [1.0, 2.0]).is_none());
+    }
 }
