@@ -22,6 +22,14 @@ pub struct LatticeLayout {
     hi: [i64; 3],
     cosets: Vec<Coset>,
     len: usize,
+    /// hi − lo per axis, for the one-compare-per-axis box test.
+    span: [u64; 3],
+    /// log2 of the coset stride.
+    shift: u32,
+    /// Per coset, [offset, x stride, y stride] with index(p) = offset + (p_z >> shift)·sy +
+    /// (p_y >> shift)·sx + (p_x >> shift): a point of the coset has the parities of the
+    /// coset's first point, so (p − first) >> shift = (p >> shift) − (first >> shift).
+    linear: [[i64; 3]; 4],
 }
 
 impl LatticeLayout {
@@ -47,12 +55,22 @@ impl LatticeLayout {
             cosets.push(Coset { first, dims, base });
             base += dims[0] * dims[1] * dims[2];
         }
+        let shift = stride.trailing_zeros();
+        let mut linear = [[0i64; 3]; 4];
+        for (l, c) in linear.iter_mut().zip(&cosets) {
+            let (sx, sy) = (c.dims[0] as i64, (c.dims[0] * c.dims[1]) as i64);
+            let f = c.first.map(|v| v >> shift);
+            *l = [c.base as i64 - f[2] * sy - f[1] * sx - f[0], sx, sy];
+        }
         Ok(LatticeLayout {
             kind,
             lo,
             hi,
             cosets,
             len: base,
+            span: [0, 1, 2].map(|a| hi[a].wrapping_sub(lo[a]) as u64),
+            shift,
+            linear,
         })
     }
 
@@ -89,21 +107,21 @@ impl LatticeLayout {
 
     /// Storage index of lattice point `p`, or None when p is outside the box (or not a
     /// point of this lattice). O(1): a parity test, shifts and one multiply-add per axis.
-    #[inline]
+    /// Precomputed strides and offsets with no bounds-checked coset access: it runs on
+    /// every tracer step, and the version through `cosets` took 60 instructions a call.
+    #[inline(always)]
     pub fn index(&self, p: [i64; 3]) -> Option<usize> {
         // Offsets from lo as unsigned: a point below lo wraps to a huge offset, so the box
-        // test is one compare per axis (this runs once per tracer step).
+        // test is one compare per axis.
         let r = [0, 1, 2].map(|a| p[a].wrapping_sub(self.lo[a]) as u64);
-        let inside = (0..3).all(|a| r[a] <= self.hi[a].wrapping_sub(self.lo[a]) as u64);
-        if !inside || !self.kind.contains(p) {
+        if (r[0] > self.span[0]) | (r[1] > self.span[1]) | (r[2] > self.span[2])
+            || !self.kind.contains(p)
+        {
             return None;
         }
-        let c = &self.cosets[self.kind.coset_of(p)];
-        let shift = (self.kind.coset_stride() == 2) as u32;
-        let i = ((p[0] - c.first[0]) >> shift) as usize;
-        let j = ((p[1] - c.first[1]) >> shift) as usize;
-        let k = ((p[2] - c.first[2]) >> shift) as usize;
-        Some(c.base + (k * c.dims[1] + j) * c.dims[0] + i)
+        let [off, sx, sy] = self.linear[self.kind.coset_of(p) & 3];
+        let s = self.shift;
+        Some((off + (p[2] >> s) * sy + (p[1] >> s) * sx + (p[0] >> s)) as usize)
     }
 
     /// The lattice point stored at `index` (< len).
@@ -272,5 +290,39 @@ impl<T> LatticeGrid<T> {
     /// Bytes of sample storage (excluding the constant-size layout).
     pub fn bytes(&self) -> usize {
         self.data.len() * std::mem::size_of::<T>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn index_and_point_are_inverse_over_the_box_and_none_outside() {
+        for kind in [LatticeKind::Cc, LatticeKind::Bcc, LatticeKind::Fcc] {
+            let (lo, hi) = ([-5, -2, -7], [4, 6, 1]);
+            let layout = LatticeLayout::new(kind, lo, hi).unwrap();
+            let mut seen = vec![false; layout.len()];
+            for z in lo[2] - 2..=hi[2] + 2 {
+                for y in lo[1] - 2..=hi[1] + 2 {
+                    for x in lo[0] - 2..=hi[0] + 2 {
+                        let p = [x, y, z];
+                        match layout.index(p) {
+                            Some(i) => {
+                                assert!(layout.contains(p), "{kind:?} {p:?}");
+                                assert_eq!(layout.point(i), p, "{kind:?}");
+                                assert!(!seen[i], "{kind:?} index {i} twice");
+                                seen[i] = true;
+                            }
+                            None => assert!(!layout.contains(p), "{kind:?} {p:?}"),
+                        }
+                    }
+                }
+            }
+            assert!(
+                seen.iter().all(|&s| s),
+                "{kind:?}: every index is some point's"
+            );
+        }
     }
 }
