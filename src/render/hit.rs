@@ -36,14 +36,6 @@ pub struct TraceResult {
     pub missed_box: bool,
 }
 
-/// What a trace carries along.
-struct ScanState {
-    prev: Option<[i64; 3]>,
-    prev_object: bool,
-    steps: u64,
-    hit: Option<SurfaceHit>,
-}
-
 /// Everything a ray needs of the scene, prepared once per frame.
 pub struct HitFinder<'a> {
     surface: &'a Surface,
@@ -141,98 +133,112 @@ impl<'a> HitFinder<'a> {
             return Ok(not_traced);
         }
         let kind = lattice.kind;
-        let mut state = ScanState {
-            prev: None,
-            prev_object: false,
-            steps: 0,
-            hit: None,
-        };
         let Some((start, empty)) = self.surface.occupancy().first_occupied(o, d, t_from, t1) else {
             return Ok(not_traced);
         };
         let eye_inside = start <= t0;
-        match self.tracer {
+        let (hit, steps) = match self.tracer {
             Tracer::Line => {
                 let line = DiscreteLine::new(kind, o, d, start, t1)?;
-                self.scan(line, origin, dir, eye_inside, &mut state);
+                self.scan(line, origin, dir, eye_inside)
             }
             Tracer::Walk => {
                 let walk = CellWalk::new(kind, o, d, start, t1)?;
-                self.scan(walk, origin, dir, eye_inside, &mut state);
+                self.scan(walk, origin, dir, eye_inside)
             }
-        }
+        };
         Ok(TraceResult {
-            hit: state.hit,
-            steps: state.steps,
+            hit,
+            steps,
             empty_blocks: empty,
             missed_box: false,
         })
     }
 
-    /// Follows the trace until it finds the hit (then true) or ends.
+    /// Follows the trace until it finds the hit or ends; returns the hit and the steps
+    /// taken. The state lives in locals and the first point is handled before the loop, so
+    /// a step that meets no band cell is a flag look-up and two moves.
     fn scan(
         &self,
-        trace: impl Iterator<Item = TracePoint>,
+        mut trace: impl Iterator<Item = TracePoint>,
         origin: [f64; 3],
         dir: [f64; 3],
         eye_inside: bool,
-        st: &mut ScanState,
-    ) -> bool {
+    ) -> (Option<SurfaceHit>, u64) {
         let s = self.surface;
+        let Some(first) = trace.next() else {
+            return (None, 0);
+        };
+        let (object, band) = s.object_and_band(first.point);
+        if object && eye_inside {
+            // The eye is inside the object: it sees the inside of the surface at once.
+            let hit = SurfaceHit {
+                t: first.t,
+                point: add(origin, scale(dir, first.t)),
+                normal: scale(dir, -1.0),
+            };
+            return (Some(hit), 0);
+        }
         // Band cells whose model was solved for this ray at the previous step without a
         // root: at the next step the same cell comes back as `prev`, and solving it again
         // would give the same answer.
-        let mut unsolved: Option<[i64; 3]> = None;
+        let mut unsolved = None;
+        if object || band {
+            if let Some(hit) = self.solve_around(first.point, None, origin, dir) {
+                return (Some(hit), 0);
+            }
+            unsolved = Some(first.point);
+        }
+        let (mut prev, mut prev_object, mut steps) = (first.point, object, 0);
         for tp in trace {
-            if st.prev.is_some() {
-                st.steps += 1;
-            }
+            steps += 1;
             let (object, band) = s.object_and_band(tp.point);
-            if object && st.prev.is_none() && eye_inside {
-                // The eye is inside the object: it sees the inside of the surface at once.
-                st.hit = Some(SurfaceHit {
-                    t: tp.t,
-                    point: add(origin, scale(dir, tp.t)),
-                    normal: scale(dir, -1.0),
-                });
-                return true;
-            }
             // At a class change, and in the band cells just inside it, look for the root.
             // Also in non-object band cells: the paper's line can pass a grazing surface
             // without ever stepping into an object cell (measured on the torus at 256²:
             // silhouette mismatch 0.89 % → 0.03 %).
-            let mut solved = None;
-            if (object && !st.prev_object) || band {
-                // The paper's line visits cells up to 0.83 a off the ray, so a candidate
-                // root is taken anywhere in the model's own reach (the object cell's model
-                // first), and kept if it lies in that cell, or else solved again with the
-                // model of the cell that holds it.
-                let lattice = s.lattice();
-                for c in std::iter::once(tp.point).chain(st.prev) {
-                    if unsolved == Some(c) {
-                        continue;
-                    }
-                    let Some(first) = self.root_in_cell(c, origin, dir, SEARCH_RADIUS) else {
-                        continue;
-                    };
-                    let q = nearest(lattice.kind, lattice.to_lattice(first.point));
-                    let hit = if q == c {
-                        Some(first)
-                    } else {
-                        self.root_in_cell(q, origin, dir, self.cell_radius)
-                    };
-                    if hit.is_some() {
-                        st.hit = hit;
-                        return true;
-                    }
+            if (object && !prev_object) || band {
+                let other = (unsolved != Some(prev)).then_some(prev);
+                if let Some(hit) = self.solve_around(tp.point, other, origin, dir) {
+                    return (Some(hit), steps);
                 }
-                solved = Some(tp.point);
+                unsolved = Some(tp.point);
+            } else {
+                unsolved = None;
             }
-            unsolved = solved;
-            st.prev = Some(tp.point);
-            st.prev_object = object;
+            prev = tp.point;
+            prev_object = object;
         }
-        false
+        (None, steps)
+    }
+
+    /// The hit found from the model of cell c, or else of cell `other`. The paper's line
+    /// visits cells up to 0.83 a off the ray, so a candidate root is taken anywhere in the
+    /// model's own reach (the object cell's model first), and kept if it lies in that
+    /// cell, or else solved again with the model of the cell that holds it.
+    fn solve_around(
+        &self,
+        c: [i64; 3],
+        other: Option<[i64; 3]>,
+        origin: [f64; 3],
+        dir: [f64; 3],
+    ) -> Option<SurfaceHit> {
+        let lattice = self.surface.lattice();
+        for c in std::iter::once(c).chain(other) {
+            let Some(first) = self.root_in_cell(c, origin, dir, SEARCH_RADIUS) else {
+                continue;
+            };
+            let q = nearest(lattice.kind, lattice.to_lattice(first.point));
+            let hit = if q == c {
+                Some(first)
+            } else {
+                self.root_in_cell(q, origin, dir, self.cell_radius)
+            };
+            if hit.is_some() {
+                return hit;
+            }
+        }
+        None
     }
 
     /// The first entering root of band cell c's model along the ray within `radius` cube
