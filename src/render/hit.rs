@@ -262,19 +262,21 @@ impl<'a> HitFinder<'a> {
             centre[2] - origin[2],
         ];
         let tc = rel[0] * dir[0] + rel[1] * dir[1] + rel[2] * dir[2];
+        let per_a = 1.0 / a;
         let wc = [
-            (origin[0] + tc * dir[0] - centre[0]) / a,
-            (origin[1] + tc * dir[1] - centre[1]) / a,
-            (origin[2] + tc * dir[2] - centre[2]) / a,
+            (origin[0] + tc * dir[0] - centre[0]) * per_a,
+            (origin[1] + tc * dir[1] - centre[1]) * per_a,
+            (origin[2] + tc * dir[2] - centre[2]) * per_a,
         ];
         let [qa, qb, qc] = model.along(wc, dir);
         let roots = quadratic_roots(qa, qb, qc);
+        // wc ⟂ dir and |dir| = 1, so the root's squared distance from the centre is
+        // |wc|² + r²: no square root per candidate.
+        let room = radius * radius - (wc[0] * wc[0] + wc[1] * wc[1] + wc[2] * wc[2]);
         let mut best: Option<f64> = None;
         for r in roots.into_iter().flatten() {
-            let w = add(wc, scale(dir, r));
-            let dist = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
             let rising = 2.0 * qa * r + qb > 0.0;
-            if rising && dist <= radius && best.is_none_or(|b| r < b) {
+            if rising && r * r <= room && best.is_none_or(|b| r < b) {
                 best = Some(r);
             }
         }
