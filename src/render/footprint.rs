@@ -146,10 +146,4 @@ impl BlockFootprint {
         near.is_finite()
             .then(|| (f64::from(near), f64::from(b.far[k])))
     }
-
-    /// Fraction of bins some block covers.
-    pub fn coverage(&self) -> f64 {
-        let near = &self.bins.near;
-        near.iter().filter(|t| t.is_finite()).count() as f64 / near.len() as f64
-    }
 }

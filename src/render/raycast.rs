@@ -300,10 +300,10 @@ pub fn render(
         let ty1 = (ty0 + strips_per_batch).min(tiles_y);
         let batch: Vec<TileOut> = (ty0 * tiles_x..ty1 * tiles_x)
             .into_par_iter()
-            .map(|k| caster.tile(k % tiles_x, k / tiles_x, grid, keep_centre))
+            .map(|t| caster.tile(t % tiles_x, t / tiles_x, grid, keep_centre))
             .collect::<Result<_, RenderError>>()?;
-        for (k, tile) in (ty0 * tiles_x..).zip(batch) {
-            let (tx, ty) = (k % tiles_x, k / tiles_x);
+        for (t, tile) in (ty0 * tiles_x..).zip(batch) {
+            let (tx, ty) = (t % tiles_x, t / tiles_x);
             tally = tally.add(tile.tally);
             hits += tile.hits;
             let mut k = 0;

@@ -125,8 +125,8 @@ fn monomials(w: [f64; 3]) -> [f64; 10] {
 }
 
 impl ModelFit {
-    /// The fit for `band` on a lattice whose samples have `layout`.
-    pub fn new(lattice: &Lattice, layout: &LatticeLayout, band: &SurfaceBand) -> Self {
+    /// The fit for `band` on a lattice whose samples have layout `samples`.
+    pub fn new(lattice: &Lattice, samples: &LatticeLayout, band: &SurfaceBand) -> Self {
         let per_cube = lattice.unit_length() / lattice.spacing();
         let reach = (MODEL_RADIUS / per_cube).ceil() as i64;
         let mut taps = Vec::new();
@@ -175,22 +175,22 @@ impl ModelFit {
         let margin = reach + 2 * lattice.kind.coset_stride();
         let layout = LatticeLayout::new(
             lattice.kind,
-            layout.lo().map(|c| c - margin),
-            layout.hi().map(|c| c + margin),
+            samples.lo().map(|c| c - margin),
+            samples.hi().map(|c| c + margin),
         )
         .expect("a widened box is not empty");
-        let layout = &layout;
         let mut coefficients = vec![NOT_BAND; layout.len()];
         for (p, &c) in band.points().zip(band.coefficients()) {
             if let Some(i) = layout.index(p) {
                 coefficients[i] = c;
             }
         }
-        let coefficients = LatticeGrid::from_vec(layout.clone(), coefficients)
-            .expect("one coefficient per sample");
         let offsets: Vec<[i64; 3]> = taps.iter().map(|t| t.offset).collect();
+        let window = StorageWindow::new(&layout, &offsets);
+        let coefficients =
+            LatticeGrid::from_vec(layout, coefficients).expect("one coefficient per sample");
         ModelFit {
-            window: StorageWindow::new(layout, &offsets),
+            window,
             taps,
             full,
             coefficients,
@@ -217,7 +217,8 @@ impl ModelFit {
                     *r = data[i];
                 }
             }
-            // Near or outside the box: band cells outside it have no sample.
+            // A centre whose taps leave the widened box. Band cells lie within a cube side
+            // of the samples' box, so this does not happen; it stays correct if it does.
             None => {
                 for (r, tap) in raw.iter_mut().zip(&self.taps) {
                     let off = tap.offset;
