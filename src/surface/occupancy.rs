@@ -5,8 +5,6 @@
 //! Gaps between occupied blocks are traced through: restarting the tracer after each gap
 //! costs more than the few lattice steps it would save (measured on Marschner–Lobb).
 
-use crate::lattice::clip_ray_to_box;
-
 use super::band::{unpack, SurfaceBand};
 
 /// Side of a block, in cube sides. Measured with callgrind: 2 takes 6 % fewer instructions
@@ -90,11 +88,6 @@ impl Occupancy {
         )
     }
 
-    /// Fraction of blocks that are occupied.
-    pub fn fill(&self) -> f64 {
-        self.occupied.iter().filter(|&&b| b).count() as f64 / self.occupied.len() as f64
-    }
-
     /// The occupied blocks that have an empty face neighbour or lie on the grid's side
     /// (see `boundary`), for `block_box`.
     pub fn boundary_blocks(&self) -> &[usize] {
@@ -111,11 +104,11 @@ impl Occupancy {
 
     /// Where the ray o + t·d (lattice units) enters the first occupied block within
     /// [t0, t1], and how many empty blocks it crossed before; None when every block it
-    /// crosses is empty.
+    /// crosses is empty. [t0, t1] must lie within the ray's clip to `bounds()` (the caller
+    /// has clipped it already: clipping again cost every traced ray a second slab test);
+    /// a point rounding just outside falls in the nearest block.
     pub fn first_occupied(&self, o: [f64; 3], d: [f64; 3], t0: f64, t1: f64) -> Option<(f64, u64)> {
-        let hi = [0, 1, 2].map(|a| self.lo[a] + self.dims[a] as f64 * self.block);
-        let (ta, tb) = clip_ray_to_box(o, d, self.lo, hi, t0)?;
-        let tb = tb.min(t1);
+        let (ta, tb) = (t0, t1);
         if ta > tb {
             return None;
         }
