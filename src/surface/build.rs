@@ -170,12 +170,20 @@ impl Surface {
 
     /// Whether lattice point p is an object sample, and whether it is a band cell: one
     /// load inside the box, a band look-up outside it (band cells just outside the box).
-    #[inline]
+    /// Inlined into the tracer's step loop, the rare look-up outside the box out of line:
+    /// as a call, its register saves were a third of its cost.
+    #[inline(always)]
     pub fn object_and_band(&self, p: [i64; 3]) -> (bool, bool) {
         match self.classification.flags_at(p) {
             Some(f) => (f & OBJECT != 0, f & BAND != 0),
-            None => (false, self.band.slot(p).is_some()),
+            None => (false, self.is_band_outside_box(p)),
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn is_band_outside_box(&self, p: [i64; 3]) -> bool {
+        self.band.slot(p).is_some()
     }
 
     /// Band cell p's signed distance to the boundary in world units (positive inside).
