@@ -33,6 +33,7 @@ pub struct SurfaceParams {
 #[derive(Debug, Clone)]
 pub struct Surface {
     lattice: Lattice,
+    /// Object and band bits over the volume's box widened to hold every band cell.
     classification: Classification,
     band: SurfaceBand,
     model_fit: ModelFit,
@@ -117,7 +118,7 @@ impl Surface {
 
     fn from_distances(
         lattice: Lattice,
-        mut classification: Classification,
+        classification: Classification,
         keys: &[BandKey],
         distances: &[Option<f64>],
         offset: f64,
@@ -136,11 +137,10 @@ impl Surface {
             })
             .collect();
         let band = SurfaceBand::new(lattice.kind, cells);
-        classification.mark_band(band.points());
         let model_fit = ModelFit::new(&lattice, classification.layout(), &band);
         Surface {
             lattice,
-            classification,
+            classification: classification.widened_with_band(band.points()),
             models: (0..band.len()).map(|_| OnceLock::new()).collect(),
             occupancy: OnceLock::new(),
             band,
@@ -169,21 +169,14 @@ impl Surface {
     }
 
     /// Whether lattice point p is an object sample, and whether it is a band cell: one
-    /// load inside the box, a band look-up outside it (band cells just outside the box).
-    /// Inlined into the tracer's step loop, the rare look-up outside the box out of line:
-    /// as a call, its register saves were a third of its cost.
+    /// load, as the classification's box holds every band cell (see
+    /// `Classification::widened_with_band`). Inlined into the tracer's step loop.
     #[inline(always)]
     pub fn object_and_band(&self, p: [i64; 3]) -> (bool, bool) {
         match self.classification.flags_at(p) {
             Some(f) => (f & OBJECT != 0, f & BAND != 0),
-            None => (false, self.is_band_outside_box(p)),
+            None => (false, false),
         }
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn is_band_outside_box(&self, p: [i64; 3]) -> bool {
-        self.band.slot(p).is_some()
     }
 
     /// Band cell p's signed distance to the boundary in world units (positive inside).

@@ -63,17 +63,47 @@ impl Classification {
         self.grid.get(p).copied()
     }
 
-    /// Sets the band bit of every given point inside the box (and clears it elsewhere).
-    pub fn mark_band(&mut self, points: impl Iterator<Item = [i64; 3]>) {
-        let layout = self.grid.layout().clone();
-        let data = self.grid.data_mut();
-        for f in data.iter_mut() {
-            *f &= !BAND;
-        }
-        for p in points {
-            if let Some(i) = layout.index(p) {
-                data[i] |= BAND;
+    /// This classification over its box widened by one coset stride (the reach of a face
+    /// neighbour), with the band bit of every given point set. The band's cells just
+    /// outside the box then have flags too (non-object), so a tracer step learns both
+    /// bits with one load wherever it is. The points must be samples or face neighbours
+    /// of samples, as band cells are.
+    pub fn widened_with_band(&self, points: impl Iterator<Item = [i64; 3]>) -> Classification {
+        let old = self.grid.layout();
+        let kind = old.kind();
+        let s = kind.coset_stride();
+        let layout = LatticeLayout::new(kind, old.lo().map(|c| c - s), old.hi().map(|c| c + s))
+            .expect("a widened valid box is valid");
+        let mut flags = vec![0u8; layout.len()];
+        // Both layouts keep a coset's rows along x contiguous: copy row by row.
+        let data = self.grid.data();
+        for coset in old.cosets() {
+            let [nx, ny, nz] = coset.dims;
+            for k in 0..nz {
+                for j in 0..ny {
+                    let from = coset.base + (k * ny + j) * nx;
+                    let first = [
+                        coset.first[0],
+                        coset.first[1] + s * j as i64,
+                        coset.first[2] + s * k as i64,
+                    ];
+                    let to = layout
+                        .index(first)
+                        .expect("a sample lies in the widened box");
+                    flags[to..to + nx].copy_from_slice(&data[from..from + nx]);
+                }
             }
+        }
+        let mut outside = 0;
+        for p in points {
+            match layout.index(p) {
+                Some(i) => flags[i] |= BAND,
+                None => outside += 1,
+            }
+        }
+        debug_assert_eq!(outside, 0, "band cells beyond a face neighbour of the box");
+        Classification {
+            grid: LatticeGrid::from_vec(layout, flags).expect("one flag per sample"),
         }
     }
 
