@@ -11,7 +11,7 @@
 use crate::lattice::{
     clip_ray_to_box, nearest, CellWalk, DiscreteLine, LatticeError, TracePoint, Tracer,
 };
-use crate::surface::Surface;
+use crate::surface::{LocalModel, Surface};
 
 /// How far (cube sides) from a visited cell's centre its model's root is looked for: inside
 /// the 2.1 a the model was fitted over.
@@ -228,14 +228,15 @@ impl<'a> HitFinder<'a> {
             let Some(first) = self.root_in_cell(c, origin, dir, SEARCH_RADIUS) else {
                 continue;
             };
-            let q = nearest(lattice.kind, lattice.to_lattice(first.point));
-            let hit = if q == c {
+            let q = nearest(lattice.kind, lattice.to_lattice(first.point(origin, dir)));
+            let root = if q == c {
                 Some(first)
             } else {
                 self.root_in_cell(q, origin, dir, self.cell_radius)
             };
-            if hit.is_some() {
-                return hit;
+            // The normal only for the root kept: most first roots lie in another cell.
+            if let Some(hit) = root.and_then(|r| r.hit(origin, dir)) {
+                return Some(hit);
             }
         }
         None
@@ -249,7 +250,7 @@ impl<'a> HitFinder<'a> {
         origin: [f64; 3],
         dir: [f64; 3],
         radius: f64,
-    ) -> Option<SurfaceHit> {
+    ) -> Option<Root<'a>> {
         let s = self.surface;
         let slot = s.band().slot(c)?;
         let model = s.model(slot)?;
@@ -281,12 +282,32 @@ impl<'a> HitFinder<'a> {
             }
         }
         let r = best?;
-        let t = tc + r * a;
-        let w = add(wc, scale(dir, r));
+        Some(Root {
+            t: tc + r * a,
+            w: add(wc, scale(dir, r)),
+            model,
+        })
+    }
+}
+
+/// A model's root along a ray: the ray parameter, the point in the model's frame (cube
+/// sides from its cell centre) and the model, for the normal.
+struct Root<'a> {
+    t: f64,
+    w: [f64; 3],
+    model: &'a LocalModel,
+}
+
+impl Root<'_> {
+    fn point(&self, origin: [f64; 3], dir: [f64; 3]) -> [f64; 3] {
+        add(origin, scale(dir, self.t))
+    }
+
+    fn hit(&self, origin: [f64; 3], dir: [f64; 3]) -> Option<SurfaceHit> {
         Some(SurfaceHit {
-            t,
-            point: add(origin, scale(dir, t)),
-            normal: model.normal(w)?,
+            t: self.t,
+            point: self.point(origin, dir),
+            normal: self.model.normal(self.w)?,
         })
     }
 }

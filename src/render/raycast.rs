@@ -121,21 +121,25 @@ impl Caster<'_> {
         tally: &mut Tally,
     ) -> Result<([f32; 3], Option<SurfaceHit>), RenderError> {
         let background = self.opts.background.map(|c| c as f32);
-        let ray = self.camera.ray_at(x, y);
-        let hit = match &self.footprint {
-            None => self.trace(ray.origin, ray.direction, tally)?,
+        let span = match &self.footprint {
+            None => None,
             Some(f) => match f.span(x, y) {
                 None => {
                     tally.rays += 1;
                     tally.outside_footprint += 1;
                     return Ok((background, None));
                 }
-                Some(span) => Self::count(
-                    self.finder
-                        .first_hit_in_span(ray.origin, ray.direction, span)?,
-                    tally,
-                ),
+                span => span,
             },
+        };
+        let ray = self.camera.ray_at(x, y);
+        let hit = match span {
+            None => self.trace(ray.origin, ray.direction, tally)?,
+            Some(span) => Self::count(
+                self.finder
+                    .first_hit_in_span(ray.origin, ray.direction, span)?,
+                tally,
+            ),
         };
         let Some(hit) = hit else {
             return Ok((background, None));
@@ -186,6 +190,18 @@ impl Caster<'_> {
         n: u32,
         tally: &mut Tally,
     ) -> Result<([u8; 3], bool), RenderError> {
+        // A pixel's samples all lie in its footprint bin: one look-up decides for them all.
+        let (cx, cy) = (f64::from(i) + 0.5, f64::from(j) + 0.5);
+        if self
+            .footprint
+            .as_ref()
+            .is_some_and(|f| f.span(cx, cy).is_none())
+        {
+            let rays = u64::from(n * n);
+            tally.rays += rays;
+            tally.outside_footprint += rays;
+            return Ok((to_rgb8(self.opts.background.map(|c| c as f32)), false));
+        }
         let mut sum = [0.0f32; 3];
         let mut any = false;
         for [x, y] in sample_positions(i, j, n) {
