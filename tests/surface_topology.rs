@@ -183,13 +183,13 @@ fn the_band_is_exactly_the_cells_touching_a_surface_face() {
             world_max: [12.0; 3],
         };
         let surface = Surface::build(&volume, &EstimatorSource::Moments(&op), &params).unwrap();
-        let cls = surface.classification();
+        let layout = volume.grid.layout();
         let mut expected = HashSet::new();
-        for i in 0..cls.layout().len() {
-            let p = cls.layout().point(i);
+        for i in 0..layout.len() {
+            let p = layout.point(i);
             for f in kind.faces() {
                 let q = [p[0] + f[0], p[1] + f[1], p[2] + f[2]];
-                if cls.is_object(p) && !cls.is_object(q) {
+                if surface.is_object(p) && !surface.is_object(q) {
                     expected.insert(p);
                     expected.insert(q);
                 }
@@ -207,6 +207,21 @@ fn the_band_is_exactly_the_cells_touching_a_surface_face() {
         // Cells outside the box are non-object, with a negative coefficient.
         for p in band.iter().filter(|p| p[0] < 0) {
             assert!(surface.distance(*p).unwrap() < 0.0, "{kind} {p:?}");
+        }
+        // The tracer's flags: object where the sample is (none outside the box), band
+        // exactly on the band, around the box and beyond its widened edge.
+        for z in -3..=n + 3 {
+            for y in -3..=n + 3 {
+                for x in -3..=n + 3 {
+                    let p = [x, y, z];
+                    if !kind.contains(p) {
+                        continue;
+                    }
+                    let object = volume.grid.get(p).is_some_and(|&v| v >= 0.5);
+                    let expected = (object, band.contains(&p));
+                    assert_eq!(surface.object_and_band(p), expected, "{kind} {p:?}");
+                }
+            }
         }
     }
 }

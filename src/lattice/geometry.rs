@@ -14,6 +14,8 @@ pub struct Lattice {
     pub kind: LatticeKind,
     spacing: f64,
     origin: [f64; 3],
+    /// World length of one lattice unit, kept: the renderer converts per ray and per root.
+    unit: f64,
 }
 
 impl Lattice {
@@ -26,6 +28,7 @@ impl Lattice {
             kind,
             spacing,
             origin,
+            unit: spacing * kind.unit(),
         })
     }
 
@@ -40,7 +43,7 @@ impl Lattice {
 
     /// World length of one lattice unit.
     pub fn unit_length(&self) -> f64 {
-        self.spacing * self.kind.unit()
+        self.unit
     }
 
     /// World position → continuous lattice coordinates.

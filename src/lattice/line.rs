@@ -37,18 +37,6 @@ impl<K: Copy + PartialOrd + std::ops::Add<Output = K>> ConeDda<K> {
         ];
         (if b2 { 2 } else { b01 as usize }, key)
     }
-
-    /// The smallest key, without stepping.
-    #[inline(always)]
-    fn min_key(&self) -> K {
-        let [k0, k1, k2] = self.keys;
-        let m01 = if k1 < k0 { k1 } else { k0 };
-        if k2 < m01 {
-            k2
-        } else {
-            m01
-        }
-    }
 }
 
 /// The step vector of axis x, chosen with selects (see `ConeDda::step`).
@@ -229,11 +217,15 @@ impl Iterator for DiscreteLine {
                 t: self.span.t0,
             });
         }
-        // One branch for both ends: the interval and the hard step bound.
-        if (self.dda.min_key() >= self.span.end) | (self.steps >= self.max_steps) {
+        if self.steps >= self.max_steps {
             return None;
         }
+        // The step's key is the smallest: past the end it ends the line, and as keys only
+        // grow, every later call ends it too.
         let (x, key) = self.dda.step();
+        if key >= self.span.end {
+            return None;
+        }
         let s = pick(&self.cone.steps, x);
         self.point = [
             self.point[0] + s[0],

@@ -10,9 +10,10 @@ use crate::lattice::{Lattice, LatticeGrid};
 use crate::volume::LatticeVolume;
 
 use super::band::{pack, packable, unpack, BandKey, SurfaceBand};
-use super::classify::{Classification, BAND, OBJECT};
+use super::classify::{Classification, OBJECT};
 use super::coefficient::quantize;
 use super::estimator::{Estimate, EstimatorSource};
+use super::flags::{TraceFlags, BAND};
 use super::model::{LocalModel, ModelFit};
 use super::moments::MomentWindow;
 use super::occupancy::Occupancy;
@@ -34,7 +35,7 @@ pub struct SurfaceParams {
 pub struct Surface {
     lattice: Lattice,
     /// Object and band bits over the volume's box widened to hold every band cell.
-    classification: Classification,
+    flags: TraceFlags,
     band: SurfaceBand,
     model_fit: ModelFit,
     /// Each band cell's local model, fitted the first time a ray or a normal needs it.
@@ -140,7 +141,7 @@ impl Surface {
         let model_fit = ModelFit::new(&lattice, classification.layout(), &band);
         Surface {
             lattice,
-            classification: classification.widened_with_band(band.points()),
+            flags: TraceFlags::new(&classification, band.points()),
             models: (0..band.len()).map(|_| OnceLock::new()).collect(),
             occupancy: OnceLock::new(),
             band,
@@ -154,10 +155,6 @@ impl Surface {
         &self.lattice
     }
 
-    pub fn classification(&self) -> &Classification {
-        &self.classification
-    }
-
     pub fn band(&self) -> &SurfaceBand {
         &self.band
     }
@@ -165,18 +162,15 @@ impl Surface {
     /// Whether lattice point p is an object sample.
     #[inline]
     pub fn is_object(&self, p: [i64; 3]) -> bool {
-        self.classification.is_object(p)
+        self.flags.get(p) & OBJECT != 0
     }
 
     /// Whether lattice point p is an object sample, and whether it is a band cell: one
-    /// load, as the classification's box holds every band cell (see
-    /// `Classification::widened_with_band`). Inlined into the tracer's step loop.
+    /// load (see `TraceFlags`). Inlined into the tracer's step loop.
     #[inline(always)]
     pub fn object_and_band(&self, p: [i64; 3]) -> (bool, bool) {
-        match self.classification.flags_at(p) {
-            Some(f) => (f & OBJECT != 0, f & BAND != 0),
-            None => (false, false),
-        }
+        let f = self.flags.get(p);
+        (f & OBJECT != 0, f & BAND != 0)
     }
 
     /// Band cell p's signed distance to the boundary in world units (positive inside).
@@ -202,13 +196,13 @@ impl Surface {
         self.model(self.band.slot(p)?)?.normal([0.0; 3])
     }
 
-    /// Bytes of the band (coefficients, look-up and the model cache) and of the
-    /// classification.
+    /// Bytes of the band (coefficients, look-up and the model cache) and of the object
+    /// and band flags.
     pub fn bytes(&self) -> (usize, usize) {
         let models = self.models.capacity() * std::mem::size_of::<OnceLock<Option<LocalModel>>>();
         (
             self.band.bytes() + models + self.model_fit.bytes(),
-            self.classification.bytes(),
+            self.flags.bytes(),
         )
     }
 }

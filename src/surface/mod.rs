@@ -10,6 +10,7 @@ mod classify;
 mod coefficient;
 mod error;
 mod estimator;
+mod flags;
 mod gradient;
 mod model;
 mod moments;
