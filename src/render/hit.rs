@@ -46,6 +46,8 @@ pub struct HitFinder<'a> {
     /// Distance (cube sides) from a cell centre within which a root belongs to that cell:
     /// the Voronoi cell's circumradius (CC √3/2, BCC √5/4, FCC ½) with a margin.
     cell_radius: f64,
+    /// 1 / cube side: a multiplication per root instead of a division.
+    per_cube_side: f64,
 }
 
 fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -70,6 +72,7 @@ impl<'a> HitFinder<'a> {
             lo,
             hi,
             cell_radius: circumradius * 1.05,
+            per_cube_side: 1.0 / surface.lattice().spacing(),
         }
     }
 
@@ -228,7 +231,11 @@ impl<'a> HitFinder<'a> {
             let Some(first) = self.root_in_cell(c, origin, dir, SEARCH_RADIUS) else {
                 continue;
             };
-            let q = nearest(lattice.kind, lattice.to_lattice(first.point(origin, dir)));
+            // The root in lattice units from the model's frame (cube sides from c): no
+            // world round trip.
+            let stride = lattice.kind.coset_stride() as f64;
+            let x = [0, 1, 2].map(|k| c[k] as f64 + first.w[k] * stride);
+            let q = nearest(lattice.kind, x);
             let root = if q == c {
                 Some(first)
             } else {
@@ -263,7 +270,7 @@ impl<'a> HitFinder<'a> {
             centre[2] - origin[2],
         ];
         let tc = rel[0] * dir[0] + rel[1] * dir[1] + rel[2] * dir[2];
-        let per_a = 1.0 / a;
+        let per_a = self.per_cube_side;
         let wc = [
             (origin[0] + tc * dir[0] - centre[0]) * per_a,
             (origin[1] + tc * dir[1] - centre[1]) * per_a,
@@ -299,14 +306,10 @@ struct Root<'a> {
 }
 
 impl Root<'_> {
-    fn point(&self, origin: [f64; 3], dir: [f64; 3]) -> [f64; 3] {
-        add(origin, scale(dir, self.t))
-    }
-
     fn hit(&self, origin: [f64; 3], dir: [f64; 3]) -> Option<SurfaceHit> {
         Some(SurfaceHit {
             t: self.t,
-            point: self.point(origin, dir),
+            point: add(origin, scale(dir, self.t)),
             normal: self.model.normal(self.w)?,
         })
     }

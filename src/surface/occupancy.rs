@@ -118,15 +118,18 @@ impl Occupancy {
         let mut step = [0i64; 3];
         let mut t_next = [f64::INFINITY; 3];
         let mut t_delta = [f64::INFINITY; 3];
+        let mut inv = [0.0; 3];
+        // The block side is a power of two: multiplying by its inverse is exact.
+        let per_block = 1.0 / self.block;
         for a in 0..3 {
-            let c = ((x[a] - self.lo[a]) / self.block).floor();
+            let c = ((x[a] - self.lo[a]) * per_block).floor();
             idx[a] = (c as i64).clamp(0, self.dims[a] as i64 - 1);
-            let inv = 1.0 / d[a];
-            if inv.is_finite() && d[a] != 0.0 {
+            inv[a] = 1.0 / d[a];
+            if inv[a].is_finite() && d[a] != 0.0 {
                 step[a] = if d[a] > 0.0 { 1 } else { -1 };
                 let edge = self.lo[a] + (idx[a] + (d[a] > 0.0) as i64) as f64 * self.block;
-                t_next[a] = (edge - o[a]) * inv;
-                t_delta[a] = self.block * inv.abs();
+                t_next[a] = (edge - o[a]) * inv[a];
+                t_delta[a] = self.block * inv[a].abs();
             }
         }
         // The entry into block idx, from its own faces rather than the walk's running sum:
@@ -136,7 +139,7 @@ impl Occupancy {
             for a in 0..3 {
                 if step[a] != 0 {
                     let face = self.lo[a] + (idx[a] + (step[a] < 0) as i64) as f64 * self.block;
-                    t = t.max((face - o[a]) / d[a]);
+                    t = t.max((face - o[a]) * inv[a]);
                 }
             }
             t
