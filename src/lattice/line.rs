@@ -146,7 +146,9 @@ pub(crate) fn ray_start(
 impl DiscreteLine {
     /// The line along origin + t·dir for t in [t0, t1] (lattice units). `t1` may be
     /// infinite only if the caller bounds the iteration; the step bound is then the
-    /// lattice-coordinate range limit.
+    /// lattice-coordinate range limit. Inlined: built in place, not copied out of a
+    /// `Result` once per ray.
+    #[inline(always)]
     pub fn new(
         kind: LatticeKind,
         origin: [f64; 3],

@@ -141,13 +141,14 @@ impl<'a> HitFinder<'a> {
         };
         let eye_inside = start <= t0;
         let (hit, steps) = match self.tracer {
+            // The trace by reference: moved by value, it was copied once per ray.
             Tracer::Line => {
-                let line = DiscreteLine::new(kind, o, d, start, t1)?;
-                self.scan(line, origin, dir, eye_inside)
+                let mut line = DiscreteLine::new(kind, o, d, start, t1)?;
+                self.scan(&mut line, origin, dir, eye_inside)
             }
             Tracer::Walk => {
-                let walk = CellWalk::new(kind, o, d, start, t1)?;
-                self.scan(walk, origin, dir, eye_inside)
+                let mut walk = CellWalk::new(kind, o, d, start, t1)?;
+                self.scan(&mut walk, origin, dir, eye_inside)
             }
         };
         Ok(TraceResult {
@@ -163,7 +164,7 @@ impl<'a> HitFinder<'a> {
     /// a step that meets no band cell is a flag look-up and two moves.
     fn scan(
         &self,
-        mut trace: impl Iterator<Item = TracePoint>,
+        trace: &mut impl Iterator<Item = TracePoint>,
         origin: [f64; 3],
         dir: [f64; 3],
         eye_inside: bool,
