@@ -13,9 +13,14 @@ use crate::lattice::{
 };
 use crate::surface::{LocalModel, Surface};
 
-/// How far (cube sides) from a visited cell's centre its model's root is looked for: inside
-/// the 2.1 a the model was fitted over.
-const SEARCH_RADIUS: f64 = 1.6;
+/// How far (cube sides) from a visited cell's centre its model's root is looked for: the
+/// 2.1 a the model was fitted over and a little past it. Such a root only names the cell to
+/// ask; that cell's own model decides. Measured with callgrind against 1.6 (inside the
+/// fit): a band cell a ray meets before the surface is in reach no longer costs a solve
+/// for nothing (Marschner–Lobb 131 → 124 M instructions a frame, the paper's case 347 →
+/// 338 M); the figures of `render_accuracy` stay within 1 % of theirs, the torus's CC
+/// silhouette mismatch goes from 0.17 % to 0.13 %. At 5 a the gain is no larger.
+const SEARCH_RADIUS: f64 = 2.5;
 
 /// A ray's first hit: distance along the unit direction, world point, outward normal.
 #[derive(Debug, Clone, Copy, PartialEq)]
