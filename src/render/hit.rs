@@ -19,7 +19,8 @@ use crate::surface::{LocalModel, Surface};
 /// fit): a band cell a ray meets before the surface is in reach no longer costs a solve
 /// for nothing (Marschner–Lobb 131 → 124 M instructions a frame, the paper's case 347 →
 /// 338 M); the figures of `render_accuracy` stay within 1 % of theirs, the torus's CC
-/// silhouette mismatch goes from 0.17 % to 0.13 %. At 5 a the gain is no larger.
+/// silhouette mismatch goes from 0.17 % to 0.13 %. At 5 a Marschner–Lobb gains no more and
+/// the paper's case 2 % more, for a longer leap past cells the line has not visited.
 const SEARCH_RADIUS: f64 = 2.5;
 
 /// A ray's first hit: distance along the unit direction, world point, outward normal.
