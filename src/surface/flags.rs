@@ -1,11 +1,13 @@
-//! The tracers' view of the classification: the object and band bits of every integer
-//! point of a box, lattice point or not, one byte each. A tracer step's look-up is then a
-//! subtraction and a compare per axis, two multiply-adds and one load; the lattice's coset
-//! storage also needs a parity test, a coset table and three shifts, 40 of a step's 93
-//! instructions on the paper's case (callgrind). BCC and FCC fill half the points, so this
-//! takes 2 bytes per sample there (1 on CC); the classification it replaces took 1.
+//! The tracers' view of the classification: the object and band bits of every lattice
+//! point of a box, one byte each. A lattice point is stored at (x, y >> sy, z >> sz), its
+//! other coordinates' parities following from x's (BCC: all three share one parity, sy = sz
+//! = 1) or from x + y (FCC: the sum is even, sz = 1). A tracer step's look-up is then a
+//! subtraction, a shift and a compare per axis, two multiply-adds and one load; the
+//! lattice's coset storage also needs a parity test, a coset table and a multiply per
+//! coset, 40 of a step's 93 instructions on the paper's case (callgrind). Memory: one byte
+//! per sample, over the box widened to hold the band cells just outside the volume.
 
-use crate::lattice::LatticeLayout;
+use crate::lattice::{LatticeKind, LatticeLayout};
 
 use super::classify::{Classification, OBJECT};
 
@@ -14,10 +16,14 @@ pub const BAND: u8 = 2;
 
 #[derive(Debug, Clone)]
 pub struct TraceFlags {
+    /// The box's lowest corner, even on BCC and FCC (so an offset from it has the point's
+    /// parities).
     lo: [i64; 3],
-    /// Points per axis, as unsigned for the one-compare box test.
+    /// Per axis, the shift of the offset from lo.
+    shifts: [u32; 3],
+    /// Per axis, the number of shifted offsets, as unsigned for the one-compare box test.
     dims: [u64; 3],
-    /// Storage strides of y and z (x is 1).
+    /// Storage strides along y and z (x is 1).
     strides: [usize; 2],
     flags: Vec<u8>,
 }
@@ -29,18 +35,26 @@ impl TraceFlags {
     /// band cells are.
     pub fn new(classification: &Classification, band: impl Iterator<Item = [i64; 3]>) -> Self {
         let layout: &LatticeLayout = classification.layout();
-        let s = layout.kind().coset_stride();
-        let lo = layout.lo().map(|c| c - s);
+        let kind = layout.kind();
+        let s = kind.coset_stride();
+        let lo = layout.lo().map(|c| (c - s).div_euclid(s) * s);
         let hi = layout.hi().map(|c| c + s);
-        let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as u64);
+        let shifts = match kind {
+            LatticeKind::Cc => [0, 0, 0],
+            LatticeKind::Bcc => [0, 1, 1],
+            LatticeKind::Fcc => [0, 0, 1],
+        };
+        let dims = [0, 1, 2].map(|a| (((hi[a] - lo[a]) >> shifts[a]) + 1) as u64);
         let strides = [dims[0] as usize, (dims[0] * dims[1]) as usize];
         let mut grid = TraceFlags {
             lo,
+            shifts,
             dims,
             strides,
             flags: vec![0; (dims[0] * dims[1] * dims[2]) as usize],
         };
-        // Coset rows along x: every stride-th point of a dense row.
+        // Coset rows along x: a coset's points are a stride apart in x, so 2 (BCC, FCC) or
+        // 1 (CC) apart in storage.
         let data = classification.flags();
         for coset in layout.cosets() {
             let [nx, ny, nz] = coset.dims;
@@ -70,17 +84,19 @@ impl TraceFlags {
         grid
     }
 
+    /// Where lattice point p's flags are (p must be a lattice point).
     #[inline(always)]
     fn index(&self, p: [i64; 3]) -> Option<usize> {
         // A point below lo wraps to a huge offset: one compare per axis.
-        let r = [0, 1, 2].map(|a| p[a].wrapping_sub(self.lo[a]) as u64);
+        let r = [0, 1, 2].map(|a| p[a].wrapping_sub(self.lo[a]) as u64 >> self.shifts[a]);
         if (r[0] >= self.dims[0]) | (r[1] >= self.dims[1]) | (r[2] >= self.dims[2]) {
             return None;
         }
         Some(r[0] as usize + r[1] as usize * self.strides[0] + r[2] as usize * self.strides[1])
     }
 
-    /// The flags of point p (`OBJECT`, `BAND`); 0 outside the box, where no band cell is.
+    /// The flags of lattice point p (`OBJECT`, `BAND`); 0 outside the box, where no band
+    /// cell is.
     #[inline(always)]
     pub fn get(&self, p: [i64; 3]) -> u8 {
         self.index(p).map_or(0, |i| self.flags[i])
