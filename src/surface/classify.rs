@@ -43,24 +43,9 @@ impl Classification {
         self.grid.data()
     }
 
-    /// Bytes held: one per sample.
-    pub fn bytes(&self) -> usize {
-        self.grid.bytes()
-    }
-
     /// Whether lattice point p is an object sample (false outside the box).
     #[inline]
     pub fn is_object(&self, p: [i64; 3]) -> bool {
         self.grid.get(p).is_some_and(|&f| f & OBJECT != 0)
-    }
-
-    /// The flags of lattice point p, None outside the box.
-    #[inline]
-    pub fn flags_at(&self, p: [i64; 3]) -> Option<u8> {
-        self.grid.get(p).copied()
-    }
-
-    pub fn object_count(&self) -> usize {
-        self.flags().iter().filter(|&&f| f & OBJECT != 0).count()
     }
 }
