@@ -107,8 +107,9 @@ impl LatticeLayout {
 
     /// Storage index of lattice point `p`, or None when p is outside the box (or not a
     /// point of this lattice). O(1): a parity test, shifts and one multiply-add per axis.
-    /// Precomputed strides and offsets with no bounds-checked coset access: it runs on
-    /// every tracer step, and the version through `cosets` took 60 instructions a call.
+    /// Precomputed strides and offsets with no bounds-checked coset access: the version
+    /// through `cosets` took 60 instructions a call (it ran on every tracer step before the
+    /// tracers had `surface::TraceFlags`; fits and builds still call it per cell).
     #[inline(always)]
     pub fn index(&self, p: [i64; 3]) -> Option<usize> {
         // Offsets from lo as unsigned: a point below lo wraps to a huge offset, so the box

@@ -54,6 +54,8 @@ pub struct HitFinder<'a> {
     cell_radius: f64,
     /// 1 / cube side: a multiplication per root instead of a division.
     per_cube_side: f64,
+    /// Lattice units per cube side (the coset stride).
+    units_per_cube_side: f64,
 }
 
 fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -79,6 +81,7 @@ impl<'a> HitFinder<'a> {
             hi,
             cell_radius: circumradius * 1.05,
             per_cube_side: 1.0 / surface.lattice().spacing(),
+            units_per_cube_side: surface.lattice().kind.coset_stride() as f64,
         }
     }
 
@@ -240,8 +243,7 @@ impl<'a> HitFinder<'a> {
             };
             // The root in lattice units from the model's frame (cube sides from c): no
             // world round trip.
-            let stride = lattice.kind.coset_stride() as f64;
-            let x = [0, 1, 2].map(|k| c[k] as f64 + first.w[k] * stride);
+            let x = [0, 1, 2].map(|k| c[k] as f64 + first.w[k] * self.units_per_cube_side);
             let q = nearest(lattice.kind, x);
             let root = if q == c {
                 Some(first)

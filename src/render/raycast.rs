@@ -72,6 +72,12 @@ struct Tally {
 }
 
 impl Tally {
+    /// Camera rays decided as background by the footprint, without tracing.
+    fn outside(&mut self, rays: u64) {
+        self.rays += rays;
+        self.outside_footprint += rays;
+    }
+
     fn add(mut self, o: Tally) -> Tally {
         self.rays += o.rays;
         self.steps += o.steps;
@@ -125,8 +131,7 @@ impl Caster<'_> {
             None => None,
             Some(f) => match f.span(x, y) {
                 None => {
-                    tally.rays += 1;
-                    tally.outside_footprint += 1;
+                    tally.outside(1);
                     return Ok((background, None));
                 }
                 span => span,
@@ -197,9 +202,7 @@ impl Caster<'_> {
             .as_ref()
             .is_some_and(|f| f.span(cx, cy).is_none())
         {
-            let rays = u64::from(n * n);
-            tally.rays += rays;
-            tally.outside_footprint += rays;
+            tally.outside(u64::from(n * n));
             return Ok((to_rgb8(self.opts.background.map(|c| c as f32)), false));
         }
         let mut sum = [0.0f32; 3];
