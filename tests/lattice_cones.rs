@@ -122,6 +122,17 @@ proptest! {
         }
     }
 
+    /// The decomposition's inverse rows give any vector's coordinates in its cone's
+    /// basis, as Cramer's rule does.
+    #[test]
+    fn cone_coordinates_agree_with_cramers_rule(d in direction(), v in prop::array::uniform3(-5.0f64..5.0)) {
+        for kind in LatticeKind::ALL {
+            let dec = decompose(kind, d);
+            let (a, b) = (dec.coordinates(v), in_cone_basis(dec.cone.steps, v));
+            prop_assert!(norm(sub(a, b)) <= 1e-12 * (1.0 + norm(v)), "{} {:?}: {:?} vs {:?}", kind, v, a, b);
+        }
+    }
+
     #[test]
     fn nearest_point_is_a_closest_lattice_point(x in prop::array::uniform3(-50.0f64..50.0)) {
         for kind in LatticeKind::ALL {
@@ -172,5 +183,33 @@ fn degenerate_directions_get_a_cone_with_zero_coefficients() {
             let r = rebuild(dec.cone, dec.coeffs);
             assert!(norm(sub(r, d)) <= 1e-12 * norm(d), "{kind} {d:?} -> {r:?}");
         }
+    }
+}
+
+/// The BCC rule as first written: round to the nearest even and the nearest odd point,
+/// keep the nearer, the even one on a tie. `nearest` now takes both from floor(x); this
+/// pins that it picks the same point, ties included.
+fn bcc_by_two_roundings(x: [f64; 3]) -> [i64; 3] {
+    let up = |v: f64| {
+        let fl = v.floor();
+        if v - fl >= 0.5 {
+            fl + 1.0
+        } else {
+            fl
+        }
+    };
+    let even = x.map(|c| 2.0 * up(c / 2.0));
+    let odd = x.map(|c| 2.0 * up((c - 1.0) / 2.0) + 1.0);
+    let d = |p: [f64; 3]| (0..3).map(|a| (x[a] - p[a]).powi(2)).sum::<f64>();
+    let p = if d(even) <= d(odd) { even } else { odd };
+    p.map(|c| c as i64)
+}
+
+proptest! {
+    #[test]
+    fn bcc_nearest_keeps_its_tie_rule(q in prop::array::uniform3(-400i32..400), fine in any::<bool>()) {
+        // Quarter-integer points sit on faces, edges and vertices; the others are generic.
+        let x = q.map(|c| if fine { c as f64 / 7.3 } else { c as f64 / 4.0 });
+        prop_assert_eq!(nearest(LatticeKind::Bcc, x), bcc_by_two_roundings(x), "{:?}", x);
     }
 }

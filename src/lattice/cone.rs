@@ -16,6 +16,27 @@ pub struct Cone {
 pub struct ConeDecomposition {
     pub cone: Cone,
     pub coeffs: [f64; 3],
+    /// The inverse of the cone's step matrix, by rows: coordinate i of v in the cone's
+    /// basis is rows[i]·v. Its entries are 0, ±½ and ±1, so it is exact.
+    rows: [[f64; 3]; 3],
+}
+
+impl ConeDecomposition {
+    /// Coordinates of `v` in the cone's basis (`in_cone_basis` without Cramer's rule:
+    /// the tracer needs them once per ray).
+    #[inline]
+    pub fn coordinates(&self, v: [f64; 3]) -> [f64; 3] {
+        self.rows.map(|r| r[0] * v[0] + r[1] * v[1] + r[2] * v[2])
+    }
+}
+
+/// A row with entries `x` at the given axes (the others zero).
+fn row(entries: &[(usize, f64)]) -> [f64; 3] {
+    let mut r = [0.0; 3];
+    for &(axis, x) in entries {
+        r[axis] = x;
+    }
+    r
 }
 
 fn sign(x: f64) -> i64 {
@@ -62,11 +83,12 @@ fn sorted_axes(d: [f64; 3]) -> [usize; 3] {
 pub fn decompose(kind: LatticeKind, d: [f64; 3]) -> ConeDecomposition {
     let s = d.map(sign);
     let m = d.map(f64::abs);
-    let (cone, coeffs) = match kind {
+    let (cone, coeffs, rows) = match kind {
         LatticeKind::Cc => {
             let id = ((s[0] < 0) as u8) | (((s[1] < 0) as u8) << 1) | (((s[2] < 0) as u8) << 2);
             let steps = [unit(0, s[0]), unit(1, s[1]), unit(2, s[2])];
-            (Cone { id, steps }, m)
+            let rows = [0, 1, 2].map(|a| row(&[(a, s[a] as f64)]));
+            (Cone { id, steps }, m, rows)
         }
         LatticeKind::Bcc => {
             let [p, q, r] = sorted_axes(d);
@@ -82,12 +104,19 @@ pub fn decompose(kind: LatticeKind, d: [f64; 3]) -> ConeDecomposition {
                 (m[q] + d[r]) / 2.0,
                 (m[q] - d[r]) / 2.0,
             ];
+            let (hp, hq) = (s[p] as f64 / 2.0, s[q] as f64 / 2.0);
+            let rows = [
+                row(&[(p, hp), (q, -hq)]),
+                row(&[(q, hq), (r, 0.5)]),
+                row(&[(q, hq), (r, -0.5)]),
+            ];
             (
                 Cone {
                     id,
                     steps: [a_vec, b_vec, c_vec],
                 },
                 coeffs,
+                rows,
             )
         }
         LatticeKind::Fcc => {
@@ -107,7 +136,13 @@ pub fn decompose(kind: LatticeKind, d: [f64; 3]) -> ConeDecomposition {
                 ];
                 let id = (8 + p * 4 + ((s[p] < 0) as usize) * 2 + (s[r] < 0) as usize) as u8;
                 let coeffs = [(m[p] - m[r] + d[q]) / 2.0, (m[p] - m[r] - d[q]) / 2.0, m[r]];
-                (Cone { id, steps }, coeffs)
+                let (hp, hr) = (s[p] as f64 / 2.0, s[r] as f64 / 2.0);
+                let rows = [
+                    row(&[(p, hp), (q, 0.5), (r, -hr)]),
+                    row(&[(p, hp), (q, -0.5), (r, -hr)]),
+                    row(&[(r, s[r] as f64)]),
+                ];
+                (Cone { id, steps }, coeffs, rows)
             } else {
                 let steps = [[s[0], s[1], 0], [s[0], 0, s[2]], [0, s[1], s[2]]];
                 let id = ((s[0] < 0) as u8) | (((s[1] < 0) as u8) << 1) | (((s[2] < 0) as u8) << 2);
@@ -116,13 +151,20 @@ pub fn decompose(kind: LatticeKind, d: [f64; 3]) -> ConeDecomposition {
                     (m[0] - m[1] + m[2]) / 2.0,
                     (-m[0] + m[1] + m[2]) / 2.0,
                 ];
-                (Cone { id, steps }, coeffs)
+                let h = s.map(|c| c as f64 / 2.0);
+                let rows = [
+                    [h[0], h[1], -h[2]],
+                    [h[0], -h[1], h[2]],
+                    [-h[0], h[1], h[2]],
+                ];
+                (Cone { id, steps }, coeffs, rows)
             }
         }
     };
     ConeDecomposition {
         cone,
         coeffs: coeffs.map(|c| c.max(0.0)),
+        rows,
     }
 }
 

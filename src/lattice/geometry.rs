@@ -113,10 +113,6 @@ fn round_half_up(x: f64) -> f64 {
     }
 }
 
-fn dist2(x: [f64; 3], p: [f64; 3]) -> f64 {
-    (x[0] - p[0]).powi(2) + (x[1] - p[1]).powi(2) + (x[2] - p[2]).powi(2)
-}
-
 /// The lattice point whose Voronoi cell holds `x` (continuous lattice coordinates, finite
 /// and within `MAX_COORD`). Ties on a Voronoi face, edge or vertex are broken by fixed
 /// rules: per axis towards +∞; in BCC the even sub-grid wins; in FCC the first axis of
@@ -126,13 +122,24 @@ pub fn nearest(kind: LatticeKind, x: [f64; 3]) -> [i64; 3] {
     match kind {
         LatticeKind::Cc => r(x.map(round_half_up)),
         LatticeKind::Bcc => {
-            let even = x.map(|c| 2.0 * round_half_up(c / 2.0));
-            let odd = x.map(|c| 2.0 * round_half_up((c - 1.0) / 2.0) + 1.0);
-            if dist2(x, even) <= dist2(x, odd) {
-                r(even)
-            } else {
-                r(odd)
-            }
+            // Per axis the nearest even and the nearest odd integer are floor(x) and
+            // floor(x) + 1 in the order of floor(x)'s parity (ties up, as round_half_up
+            // would give them); the errors are exact, so the choice between the two
+            // sub-grids is the same as comparing the two rounded points' distances.
+            let f = x.map(f64::floor);
+            let odd_floor = f.map(|c| (c as i64) & 1);
+            let frac = [0, 1, 2].map(|a| x[a] - f[a]);
+            let err = |a: usize, parity: i64| {
+                if odd_floor[a] == parity {
+                    frac[a]
+                } else {
+                    (f[a] + 1.0) - x[a]
+                }
+            };
+            let d_even = err(0, 0).powi(2) + err(1, 0).powi(2) + err(2, 0).powi(2);
+            let d_odd = err(0, 1).powi(2) + err(1, 1).powi(2) + err(2, 1).powi(2);
+            let parity = (d_even > d_odd) as i64;
+            [0, 1, 2].map(|a| f[a] as i64 + (odd_floor[a] != parity) as i64)
         }
         LatticeKind::Fcc => {
             // Conway & Sloane's decoder for D3: round, and if the sum is odd re-round the
@@ -165,10 +172,22 @@ pub fn clip_ray_to_box(
     hi: [f64; 3],
     t_min: f64,
 ) -> Option<(f64, f64)> {
+    clip_ray_to_box_inverse(origin, dir.map(|c| 1.0 / c), lo, hi, t_min)
+}
+
+/// `clip_ray_to_box` for a caller that has the direction's inverse (1/dir per axis)
+/// already: the tracer shares it with the block walk.
+pub fn clip_ray_to_box_inverse(
+    origin: [f64; 3],
+    inv_dir: [f64; 3],
+    lo: [f64; 3],
+    hi: [f64; 3],
+    t_min: f64,
+) -> Option<(f64, f64)> {
     let mut t0 = t_min;
     let mut t1 = f64::INFINITY;
     for a in 0..3 {
-        let inv = 1.0 / dir[a];
+        let inv = inv_dir[a];
         // A zero (or subnormal, whose inverse overflows) component: parallel to the slab.
         if !inv.is_finite() {
             if origin[a] < lo[a] || origin[a] > hi[a] {

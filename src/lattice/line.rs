@@ -4,7 +4,7 @@
 //! coefficients): a three-way DDA in the cone's skewed basis. The inner loop is one
 //! three-way comparison and one addition per step.
 
-use super::cone::{decompose, decompose_integer, in_cone_basis, Cone};
+use super::cone::{decompose, decompose_integer, Cone};
 use super::geometry::{check_finite, check_range, nearest};
 use super::{LatticeError, LatticeKind, TracePoint};
 
@@ -168,7 +168,7 @@ impl DiscreteLine {
             x0[1] - p0[1] as f64,
             x0[2] - p0[2] as f64,
         ];
-        let o = in_cone_basis(dec.cone.steps, off);
+        let o = dec.coordinates(off);
         let mut keys = [f64::INFINITY; 3];
         let mut incs = [f64::INFINITY; 3];
         for x in 0..3 {

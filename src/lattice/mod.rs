@@ -11,7 +11,7 @@ mod walk;
 
 pub use cone::{decompose, decompose_integer, in_cone_basis, Cone, ConeDecomposition};
 pub use error::LatticeError;
-pub use geometry::{clip_ray_to_box, nearest, Lattice, MAX_COORD};
+pub use geometry::{clip_ray_to_box, clip_ray_to_box_inverse, nearest, Lattice, MAX_COORD};
 pub use kind::LatticeKind;
 pub use line::{trace_segment, DiscreteLine, SegmentLine, Tracer};
 pub use storage::{Coset, LatticeGrid, LatticeLayout, StorageWindow};

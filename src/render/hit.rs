@@ -9,7 +9,7 @@
 //! image nor the buffers show the facets of the Voronoi cells.
 
 use crate::lattice::{
-    clip_ray_to_box, nearest, CellWalk, DiscreteLine, LatticeError, TracePoint, Tracer,
+    clip_ray_to_box_inverse, nearest, CellWalk, DiscreteLine, LatticeError, TracePoint, Tracer,
 };
 use crate::surface::{LocalModel, Surface};
 
@@ -128,7 +128,8 @@ impl<'a> HitFinder<'a> {
         let lattice = self.surface.lattice();
         let o = lattice.to_lattice(origin);
         let d = lattice.dir_to_lattice(dir);
-        let Some((t0, t1)) = clip_ray_to_box(o, d, self.lo, self.hi, t_min) else {
+        let inv = d.map(|c| 1.0 / c);
+        let Some((t0, t1)) = clip_ray_to_box_inverse(o, inv, self.lo, self.hi, t_min) else {
             return Ok(miss);
         };
         let t1 = t1.min(t_max);
@@ -145,7 +146,11 @@ impl<'a> HitFinder<'a> {
             return Ok(not_traced);
         }
         let kind = lattice.kind;
-        let Some((start, empty)) = self.surface.occupancy().first_occupied(o, d, t_from, t1) else {
+        let Some((start, empty)) = self
+            .surface
+            .occupancy()
+            .first_occupied(o, d, inv, t_from, t1)
+        else {
             return Ok(not_traced);
         };
         let eye_inside = start <= t0;
@@ -202,7 +207,7 @@ impl<'a> HitFinder<'a> {
             }
             unsolved = Some(first.point);
         }
-        let (mut prev, mut prev_object, mut steps) = (first.point, object, 0);
+        let (mut prev, mut prev_object, mut prev_band, mut steps) = (first.point, object, band, 0);
         for tp in trace {
             steps += 1;
             let (object, band) = s.object_and_band(tp.point);
@@ -211,7 +216,8 @@ impl<'a> HitFinder<'a> {
             // without ever stepping into an object cell (measured on the torus at 256²:
             // silhouette mismatch 0.89 % → 0.03 %).
             if (object && !prev_object) || band {
-                let other = (unsolved != Some(prev)).then_some(prev);
+                // Only a band cell has a model to ask.
+                let other = (prev_band && unsolved != Some(prev)).then_some(prev);
                 if let Some(hit) = self.solve_around(tp.point, other, origin, dir) {
                     return (Some(hit), steps);
                 }
@@ -221,6 +227,7 @@ impl<'a> HitFinder<'a> {
             }
             prev = tp.point;
             prev_object = object;
+            prev_band = band;
         }
         (None, steps)
     }
@@ -286,18 +293,13 @@ impl<'a> HitFinder<'a> {
             (origin[2] + tc * dir[2] - centre[2]) * per_a,
         ];
         let [qa, qb, qc] = model.along(wc, dir);
-        let roots = quadratic_roots(qa, qb, qc);
         // wc ⟂ dir and |dir| = 1, so the root's squared distance from the centre is
         // |wc|² + r²: no square root per candidate.
         let room = radius * radius - (wc[0] * wc[0] + wc[1] * wc[1] + wc[2] * wc[2]);
-        let mut best: Option<f64> = None;
-        for r in roots.into_iter().flatten() {
-            let rising = 2.0 * qa * r + qb > 0.0;
-            if rising && r * r <= room && best.is_none_or(|b| r < b) {
-                best = Some(r);
-            }
+        let r = entering_root(qa, qb, qc)?;
+        if r * r > room {
+            return None;
         }
-        let r = best?;
         Some(Root {
             t: tc + r * a,
             w: add(wc, scale(dir, r)),
@@ -324,22 +326,62 @@ impl Root<'_> {
     }
 }
 
-/// Real roots of a·s² + b·s + c, stable for either sign of b and for a ≈ 0.
-fn quadratic_roots(a: f64, b: f64, c: f64) -> [Option<f64>; 2] {
-    let scale = a.abs().max(b.abs()).max(c.abs());
-    if scale == 0.0 || !scale.is_finite() {
-        return [None, None];
-    }
-    if a.abs() <= 1e-12 * scale {
-        return [(b != 0.0).then(|| -c / b), None];
-    }
+/// The root of a·s² + b·s + c where it rises through zero (2a·s + b = +√disc > 0: the
+/// ray enters the object), None when there is none. A quadratic has at most one such
+/// root, so one square root and one division find it, in the form that does not cancel
+/// for either sign of b; as a → 0 it tends to the linear root −c/b when b > 0, and to
+/// +∞ (no root in reach) when b < 0.
+#[inline]
+fn entering_root(a: f64, b: f64, c: f64) -> Option<f64> {
     let disc = b * b - 4.0 * a * c;
-    if disc < 0.0 {
-        return [None, None];
+    // A double root only touches zero: no entry.
+    if !(disc > 0.0) {
+        return None;
     }
-    let q = -0.5 * (b + b.signum() * disc.sqrt());
-    if q == 0.0 {
-        return [Some(0.0), None];
+    let sq = disc.sqrt();
+    let r = if b < 0.0 {
+        (sq - b) / (2.0 * a)
+    } else {
+        -2.0 * c / (sq + b)
+    };
+    // NaN (a flat model, 0/0) and ±∞ are no root.
+    r.is_finite().then_some(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::entering_root;
+
+    #[test]
+    fn the_entering_root_is_the_one_where_the_quadratic_rises() {
+        // k·(s − r1)(s − r2): for k > 0 it rises through zero at the larger root, for
+        // k < 0 at the smaller one; scaled over many orders of magnitude.
+        for &(r1, r2) in &[(-2.0, 3.0), (0.5, 0.5000001), (-1e-9, 1e-9), (4.0, 1e6)] {
+            for &k in &[1e-6, 1.0, 1e6] {
+                for sign in [1.0, -1.0] {
+                    let a = sign * k;
+                    let (b, c) = (-a * (r1 + r2), a * r1 * r2);
+                    let want: f64 = if sign > 0.0 { r2 } else { r1 };
+                    let got = entering_root(a, b, c).expect("two real roots");
+                    assert!(
+                        (got - want).abs() <= 1e-6 * want.abs().max(1.0),
+                        "{a} {b} {c}: {got} vs {want}"
+                    );
+                }
+            }
+        }
     }
-    [Some(q / a), Some(c / q)]
+
+    #[test]
+    fn lines_touches_and_flat_models() {
+        // Linear: rising (b > 0) gives −c/b; falling gives none.
+        assert_eq!(entering_root(0.0, 2.0, -1.0), Some(0.5));
+        assert_eq!(entering_root(0.0, -2.0, 1.0), None);
+        // A double root touches zero without entering.
+        assert_eq!(entering_root(1.0, -2.0, 1.0), None);
+        // No real root, and a constant model.
+        assert_eq!(entering_root(1.0, 0.0, 1.0), None);
+        assert_eq!(entering_root(0.0, 0.0, 0.0), None);
+        assert_eq!(entering_root(0.0, 0.0, 1.0), None);
+    }
 }

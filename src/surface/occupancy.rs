@@ -102,12 +102,20 @@ impl Occupancy {
         (lo, lo.map(|c| c + self.block))
     }
 
-    /// Where the ray o + t·d (lattice units) enters the first occupied block within
+    /// Where the ray o + t·d (lattice units, `inv` = 1/d per axis, shared with the caller's
+    /// clip) enters the first occupied block within
     /// [t0, t1], and how many empty blocks it crossed before; None when every block it
     /// crosses is empty. [t0, t1] must lie within the ray's clip to `bounds()` (the caller
     /// has clipped it already: clipping again cost every traced ray a second slab test);
     /// a point rounding just outside falls in the nearest block.
-    pub fn first_occupied(&self, o: [f64; 3], d: [f64; 3], t0: f64, t1: f64) -> Option<(f64, u64)> {
+    pub fn first_occupied(
+        &self,
+        o: [f64; 3],
+        d: [f64; 3],
+        inv: [f64; 3],
+        t0: f64,
+        t1: f64,
+    ) -> Option<(f64, u64)> {
         let (ta, tb) = (t0, t1);
         if ta > tb {
             return None;
@@ -118,13 +126,13 @@ impl Occupancy {
         let mut step = [0i64; 3];
         let mut t_next = [f64::INFINITY; 3];
         let mut t_delta = [f64::INFINITY; 3];
-        let mut inv = [0.0; 3];
         // The block side is a power of two: multiplying by its inverse is exact.
         let per_block = 1.0 / self.block;
         for a in 0..3 {
-            let c = ((x[a] - self.lo[a]) * per_block).floor();
+            // Truncation is the floor here: a point rounding below the grid (negative)
+            // is clamped to block 0 either way.
+            let c = (x[a] - self.lo[a]) * per_block;
             idx[a] = (c as i64).clamp(0, self.dims[a] as i64 - 1);
-            inv[a] = 1.0 / d[a];
             if inv[a].is_finite() && d[a] != 0.0 {
                 step[a] = if d[a] > 0.0 { 1 } else { -1 };
                 let edge = self.lo[a] + (idx[a] + (d[a] > 0.0) as i64) as f64 * self.block;
