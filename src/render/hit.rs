@@ -335,7 +335,7 @@ impl Root<'_> {
 fn entering_root(a: f64, b: f64, c: f64) -> Option<f64> {
     let disc = b * b - 4.0 * a * c;
     // A double root only touches zero: no entry.
-    if !(disc > 0.0) {
+    if disc.is_nan() || disc <= 0.0 {
         return None;
     }
     let sq = disc.sqrt();
