@@ -8,14 +8,18 @@ use latticeray::render::antialias::sample_positions;
 use latticeray::render::{BlockFootprint, Camera, HitFinder};
 use serde_json::{json, Value};
 
-fn check(scene: Value) -> (usize, usize) {
+/// Checks every 2×2 sample ray of the scene against a footprint built for
+/// `rays_per_pixel`; returns the rays outside it, those that hit, and whether it projected
+/// groups of blocks.
+fn check(scene: Value, rays_per_pixel: usize) -> (usize, usize, bool) {
     let scene = Scene::from_json(&scene.to_string()).unwrap();
     let input = load_volume(&scene.volume).unwrap();
     let (volume, _) = lattice_volume(&input, &scene).unwrap();
     let surface = build_surface(&input, &volume, &scene, &mut Default::default()).unwrap();
     let (w, h) = (scene.image.width, scene.image.height);
     let camera = Camera::new(&scene.camera, w, h).unwrap();
-    let footprint = BlockFootprint::new(&surface, &camera).expect("the eye is well outside");
+    let footprint =
+        BlockFootprint::new(&surface, &camera, rays_per_pixel).expect("the eye is well outside");
     let finder = HitFinder::new(&surface, scene.tracer);
     let (mut outside, mut hits) = (0, 0);
     for j in 0..h {
@@ -42,7 +46,7 @@ fn check(scene: Value) -> (usize, usize) {
             }
         }
     }
-    (outside, hits)
+    (outside, hits, footprint.grouped())
 }
 
 fn scene(kind: &str, tracer: &str, camera: Value) -> Value {
@@ -64,12 +68,17 @@ fn the_footprint_changes_no_hit() {
     for kind in ["cc", "bcc", "fcc"] {
         for tracer in ["line", "walk"] {
             for camera in [&perspective, &ortho] {
-                let (outside, hits) = check(scene(kind, tracer, camera.clone()));
-                // Both kinds of ray are there: the check can fail either way.
-                assert!(
-                    outside > 1000 && hits > 1000,
-                    "{kind} {tracer}: {outside} {hits}"
-                );
+                // Few rays a block project groups of blocks, many project blocks.
+                for (rays_per_pixel, grouped) in [(1, true), (64, false)] {
+                    let s = scene(kind, tracer, camera.clone());
+                    let (outside, hits, g) = check(s, rays_per_pixel);
+                    assert_eq!(g, grouped, "{kind} {tracer} {rays_per_pixel}");
+                    // Both kinds of ray are there: the check can fail either way.
+                    assert!(
+                        outside > 1000 && hits > 1000,
+                        "{kind} {tracer}: {outside} {hits}"
+                    );
+                }
             }
         }
     }
@@ -87,5 +96,5 @@ fn no_footprint_for_an_eye_among_the_blocks() {
     let (volume, _) = lattice_volume(&input, &scene).unwrap();
     let surface = build_surface(&input, &volume, &scene, &mut Default::default()).unwrap();
     let camera = Camera::new(&scene.camera, 16, 16).unwrap();
-    assert!(BlockFootprint::new(&surface, &camera).is_none());
+    assert!(BlockFootprint::new(&surface, &camera, 1).is_none());
 }

@@ -17,6 +17,14 @@ use super::camera::Camera;
 /// so a 4-pixel bin keeps the intervals within a block or two of each ray's own.
 const BIN: u32 = 4;
 
+/// Camera rays per boundary block below which the footprint projects groups of blocks
+/// (`Occupancy::boundary_cells`): a group's box costs one projection instead of up to
+/// eight, but its bounds are a block looser, so each ray crosses more empty blocks and
+/// traces further. Measured with callgrind, grouped against not: Marschner–Lobb BCC 256²
+/// (3.3 rays per block) −6 %, 512² (13) −2 %, the paper's case (24, with 2×2
+/// antialiasing) +8 %.
+const GROUP_BELOW_RAYS_PER_BLOCK: usize = 16;
+
 /// How far past the last block a ray is still traced, cube sides: the paper's line visits
 /// cells up to 0.83 a off the ray, and a band cell lies a cube side inside its blocks.
 const FAR_MARGIN_CUBES: f64 = 3.0;
@@ -25,6 +33,8 @@ const FAR_MARGIN_CUBES: f64 = 3.0;
 /// blocks (world units along the unit ray direction).
 #[derive(Debug, Clone)]
 pub struct BlockFootprint {
+    /// Whether groups of blocks were projected (`GROUP_BELOW_RAYS_PER_BLOCK`).
+    grouped: bool,
     /// Per bin, near: a lower bound of the entry, +∞ where no block covers the bin; far:
     /// an upper bound of the exit, with the tracer's margin.
     bins: Bins,
@@ -90,17 +100,19 @@ impl Bins {
 }
 
 impl BlockFootprint {
-    /// The footprint of `surface`'s occupied blocks seen by `camera`; None when a block is
-    /// not wholly in front of a perspective eye (it has no bounded image): rays are then
-    /// traced over the whole box.
-    pub fn new(surface: &Surface, camera: &Camera) -> Option<Self> {
+    /// The footprint of `surface`'s occupied blocks seen by `camera`, which casts
+    /// `rays_per_pixel` camera rays a pixel; None when a block is not wholly in front of a
+    /// perspective eye (it has no bounded image): rays are then traced over the whole box.
+    pub fn new(surface: &Surface, camera: &Camera, rays_per_pixel: usize) -> Option<Self> {
         let lattice = surface.lattice();
         let (w, h) = (camera.width() as usize, camera.height() as usize);
         let bin = BIN as usize;
         let (cols, rows) = (w.div_ceil(bin), h.div_ceil(bin));
         let margin = FAR_MARGIN_CUBES * lattice.spacing();
         let occupancy = surface.occupancy();
-        let blocks = occupancy.boundary_blocks();
+        let rays = rays_per_pixel * w * h;
+        let grouped = rays < GROUP_BELOW_RAYS_PER_BLOCK * occupancy.boundary_cells(false).len();
+        let blocks = occupancy.boundary_cells(grouped);
         // One map per thread, merged: min and max do not depend on the order.
         let chunk = blocks.len().div_ceil(rayon::current_num_threads()).max(1);
         let bins = blocks
@@ -108,7 +120,7 @@ impl BlockFootprint {
             .map(|chunk| {
                 let mut bins = Bins::new(cols, rows);
                 for &b in chunk {
-                    let (lo, hi) = occupancy.block_box(b);
+                    let (lo, hi) = occupancy.cell_box(grouped, b);
                     let img = camera.project_box(lattice.to_world(lo), lattice.to_world(hi))?;
                     // Widened by rounding's worth so that no ray that meets the block is
                     // left out.
@@ -130,7 +142,12 @@ impl BlockFootprint {
             .into_iter()
             .reduce(Bins::merge)
             .unwrap_or_else(|| Bins::new(cols, rows));
-        Some(BlockFootprint { bins })
+        Some(BlockFootprint { grouped, bins })
+    }
+
+    /// Whether it projected groups of blocks rather than blocks.
+    pub fn grouped(&self) -> bool {
+        self.grouped
     }
 
     /// The ray-parameter interval of the camera ray through image point (x, y) in which

@@ -272,16 +272,16 @@ pub fn render(
     progress: Progress<'_>,
 ) -> Result<(Frame, RenderStats), RenderError> {
     let (w, h) = (camera.width(), camera.height());
-    let caster = Caster {
-        finder: HitFinder::new(surface, opts.tracer),
-        footprint: BlockFootprint::new(surface, camera),
-        camera,
-        opts,
-        shadow_offset: surface.lattice().spacing(),
-    };
     let grid = match opts.antialias {
         Antialias::Grid(n) => n.max(1),
         Antialias::Adaptive => 1,
+    };
+    let caster = Caster {
+        finder: HitFinder::new(surface, opts.tracer),
+        footprint: BlockFootprint::new(surface, camera, (grid * grid) as usize),
+        camera,
+        opts,
+        shadow_offset: surface.lattice().spacing(),
     };
     let adaptive = opts.antialias == Antialias::Adaptive;
     // The adaptive pass reads the centre rays' depth and normal from the frame's buffers;

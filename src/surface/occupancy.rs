@@ -12,6 +12,9 @@ use super::band::{unpack, SurfaceBand};
 /// occupied shell to trace through); 1 was slower again in wall time.
 const BLOCK_CUBES: i64 = 2;
 
+/// Side of a group of boundary blocks (see `boundary_cells`), in blocks.
+pub const GROUP_BLOCKS: usize = 2;
+
 #[derive(Debug, Clone)]
 pub struct Occupancy {
     /// Lowest corner of the grid, lattice units.
@@ -20,8 +23,11 @@ pub struct Occupancy {
     block: f64,
     dims: [usize; 3],
     occupied: Vec<bool>,
-    /// Indices of the occupied blocks with an empty face neighbour or on the grid's side.
-    boundary: Vec<usize>,
+    /// The boundary blocks (occupied, with an empty face neighbour or on the grid's
+    /// side), as [ix, iy, iz].
+    boundary: Vec<[usize; 3]>,
+    /// The GROUP_BLOCKS³ groups of blocks that hold a boundary block, as [gx, gy, gz].
+    boundary_groups: Vec<[usize; 3]>,
 }
 
 impl Occupancy {
@@ -71,12 +77,24 @@ impl Occupancy {
         }
         let (lo, block) = (lo.map(|c| c as f64), block as f64);
         let boundary = boundary(dims, &occupied);
+        let boundary_groups = groups(dims, &boundary);
+        let boundary = boundary
+            .into_iter()
+            .map(|b| {
+                [
+                    b % dims[0],
+                    (b / dims[0]) % dims[1],
+                    b / (dims[0] * dims[1]),
+                ]
+            })
+            .collect();
         Occupancy {
             lo,
             block,
             dims,
             occupied,
             boundary,
+            boundary_groups,
         }
     }
 
@@ -88,18 +106,27 @@ impl Occupancy {
         )
     }
 
-    /// The occupied blocks that have an empty face neighbour or lie on the grid's side
-    /// (see `boundary`), for `block_box`.
-    pub fn boundary_blocks(&self) -> &[usize] {
-        &self.boundary
+    /// The boundary blocks (see `boundary`), or with `grouped` the GROUP_BLOCKS³ groups
+    /// of blocks that hold one: every occupied block a ray from outside them meets is
+    /// entered, and left for the last time, through such a block. For `cell_box`.
+    pub fn boundary_cells(&self, grouped: bool) -> &[[usize; 3]] {
+        if grouped {
+            &self.boundary_groups
+        } else {
+            &self.boundary
+        }
     }
 
-    /// Block b's box (lo, hi), lattice units.
-    pub fn block_box(&self, b: usize) -> ([f64; 3], [f64; 3]) {
-        let [nx, ny, _] = self.dims;
-        let idx = [b % nx, (b / nx) % ny, b / (nx * ny)];
-        let lo = [0, 1, 2].map(|a| self.lo[a] + idx[a] as f64 * self.block);
-        (lo, lo.map(|c| c + self.block))
+    /// The box (lo, hi) of block, or with `grouped` of group, g: lattice units, cut to
+    /// the grid.
+    pub fn cell_box(&self, grouped: bool, g: [usize; 3]) -> ([f64; 3], [f64; 3]) {
+        let side = if grouped { GROUP_BLOCKS } else { 1 };
+        let lo = [0, 1, 2].map(|a| self.lo[a] + (g[a] * side) as f64 * self.block);
+        let hi = [0, 1, 2].map(|a| {
+            let end = ((g[a] + 1) * side).min(self.dims[a]);
+            self.lo[a] + end as f64 * self.block
+        });
+        (lo, hi)
     }
 
     /// Where the ray o + t·d (lattice units, `inv` = 1/d per axis, shared with the caller's
@@ -176,6 +203,25 @@ impl Occupancy {
         }
         None
     }
+}
+
+/// The groups (see `GROUP_BLOCKS`) that hold one of the given blocks, in index order.
+fn groups(dims: [usize; 3], blocks: &[usize]) -> Vec<[usize; 3]> {
+    let g = dims.map(|n| n.div_ceil(GROUP_BLOCKS));
+    let mut marked = vec![false; g[0] * g[1] * g[2]];
+    for &b in blocks {
+        let idx = [
+            b % dims[0],
+            (b / dims[0]) % dims[1],
+            b / (dims[0] * dims[1]),
+        ];
+        let gi = idx.map(|i| i / GROUP_BLOCKS);
+        marked[(gi[2] * g[1] + gi[1]) * g[0] + gi[0]] = true;
+    }
+    (0..marked.len())
+        .filter(|&k| marked[k])
+        .map(|k| [k % g[0], (k / g[0]) % g[1], k / (g[0] * g[1])])
+        .collect()
 }
 
 /// The occupied blocks (indices) that have an empty face neighbour or lie on the grid's
