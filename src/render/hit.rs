@@ -344,7 +344,7 @@ fn entering_root(a: f64, b: f64, c: f64) -> Option<f64> {
     } else {
         -2.0 * c / (sq + b)
     };
-    // NaN (a flat model, 0/0) and ±∞ are no root.
+    // ±∞ (a → 0 with b < 0: the model falls along the whole ray) is no root.
     r.is_finite().then_some(r)
 }
 

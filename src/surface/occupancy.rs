@@ -13,7 +13,7 @@ use super::band::{unpack, SurfaceBand};
 const BLOCK_CUBES: i64 = 2;
 
 /// Side of a group of boundary blocks (see `boundary_cells`), in blocks.
-pub const GROUP_BLOCKS: usize = 2;
+const GROUP_BLOCKS: usize = 2;
 
 #[derive(Debug, Clone)]
 pub struct Occupancy {
@@ -80,13 +80,7 @@ impl Occupancy {
         let boundary_groups = groups(dims, &boundary);
         let boundary = boundary
             .into_iter()
-            .map(|b| {
-                [
-                    b % dims[0],
-                    (b / dims[0]) % dims[1],
-                    b / (dims[0] * dims[1]),
-                ]
-            })
+            .map(|b| block_coords(dims, b))
             .collect();
         Occupancy {
             lo,
@@ -205,17 +199,21 @@ impl Occupancy {
     }
 }
 
+/// Block index b of a grid of `dims` blocks as [ix, iy, iz].
+fn block_coords(dims: [usize; 3], b: usize) -> [usize; 3] {
+    [
+        b % dims[0],
+        (b / dims[0]) % dims[1],
+        b / (dims[0] * dims[1]),
+    ]
+}
+
 /// The groups (see `GROUP_BLOCKS`) that hold one of the given blocks, in index order.
 fn groups(dims: [usize; 3], blocks: &[usize]) -> Vec<[usize; 3]> {
     let g = dims.map(|n| n.div_ceil(GROUP_BLOCKS));
     let mut marked = vec![false; g[0] * g[1] * g[2]];
     for &b in blocks {
-        let idx = [
-            b % dims[0],
-            (b / dims[0]) % dims[1],
-            b / (dims[0] * dims[1]),
-        ];
-        let gi = idx.map(|i| i / GROUP_BLOCKS);
+        let gi = block_coords(dims, b).map(|i| i / GROUP_BLOCKS);
         marked[(gi[2] * g[1] + gi[1]) * g[0] + gi[0]] = true;
     }
     (0..marked.len())
