@@ -126,17 +126,31 @@ impl Caster<'_> {
         y: f64,
         tally: &mut Tally,
     ) -> Result<([f32; 3], Option<SurfaceHit>), RenderError> {
-        let background = self.opts.background.map(|c| c as f32);
-        let span = match &self.footprint {
-            None => None,
-            Some(f) => match f.span(x, y) {
-                None => {
-                    tally.outside(1);
-                    return Ok((background, None));
-                }
-                span => span,
-            },
+        let Some(span) = self.span_at(x, y) else {
+            tally.outside(1);
+            return Ok((self.background(), None));
         };
+        self.sample_in(x, y, span, tally)
+    }
+
+    /// The footprint's span for image point (x, y): None when the point is outside it
+    /// (background), Some(None) when the frame has no footprint (trace the whole box).
+    fn span_at(&self, x: f64, y: f64) -> Option<Option<(f64, f64)>> {
+        match &self.footprint {
+            None => Some(None),
+            Some(f) => f.span(x, y).map(Some),
+        }
+    }
+
+    /// `sample` for a point whose footprint span the caller has looked up: traced only
+    /// over `span`, or over the whole box when the frame has no footprint (None).
+    fn sample_in(
+        &self,
+        x: f64,
+        y: f64,
+        span: Option<(f64, f64)>,
+        tally: &mut Tally,
+    ) -> Result<([f32; 3], Option<SurfaceHit>), RenderError> {
         let ray = self.camera.ray_at(x, y);
         let hit = match span {
             None => self.trace(ray.origin, ray.direction, tally)?,
@@ -147,9 +161,13 @@ impl Caster<'_> {
             ),
         };
         let Some(hit) = hit else {
-            return Ok((background, None));
+            return Ok((self.background(), None));
         };
         self.shade(&ray, hit, tally)
+    }
+
+    fn background(&self) -> [f32; 3] {
+        self.opts.background.map(|c| c as f32)
     }
 
     /// The colour of a hit seen along `ray`, with its shadow rays.
@@ -195,20 +213,17 @@ impl Caster<'_> {
         n: u32,
         tally: &mut Tally,
     ) -> Result<([u8; 3], bool), RenderError> {
-        // A pixel's samples all lie in its footprint bin: one look-up decides for them all.
+        // A pixel's samples all lie in its footprint bin: one look-up decides for them all
+        // and gives them their span.
         let (cx, cy) = (f64::from(i) + 0.5, f64::from(j) + 0.5);
-        if self
-            .footprint
-            .as_ref()
-            .is_some_and(|f| f.span(cx, cy).is_none())
-        {
+        let Some(span) = self.span_at(cx, cy) else {
             tally.outside(u64::from(n * n));
-            return Ok((to_rgb8(self.opts.background.map(|c| c as f32)), false));
-        }
+            return Ok((to_rgb8(self.background()), false));
+        };
         let mut sum = [0.0f32; 3];
         let mut any = false;
         for [x, y] in sample_positions(i, j, n) {
-            let (c, hit) = self.sample(x, y, tally)?;
+            let (c, hit) = self.sample_in(x, y, span, tally)?;
             any |= hit.is_some();
             for a in 0..3 {
                 sum[a] += c[a];

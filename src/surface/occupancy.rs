@@ -154,7 +154,8 @@ impl Occupancy {
             // is clamped to block 0 either way.
             let c = (x[a] - self.lo[a]) * per_block;
             idx[a] = (c as i64).clamp(0, self.dims[a] as i64 - 1);
-            if inv[a].is_finite() && d[a] != 0.0 {
+            // A zero or subnormal component has no finite inverse: no steps along it.
+            if inv[a].is_finite() {
                 step[a] = if d[a] > 0.0 { 1 } else { -1 };
                 let edge = self.lo[a] + (idx[a] + (d[a] > 0.0) as i64) as f64 * self.block;
                 t_next[a] = (edge - o[a]) * inv[a];
