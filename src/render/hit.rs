@@ -285,17 +285,17 @@ impl<'a> HitFinder<'a> {
             centre[1] - origin[1],
             centre[2] - origin[2],
         ];
-        // Fused multiply-adds: one instruction each on x86-64-v3.
-        let tc = rel[0].mul_add(dir[0], rel[1].mul_add(dir[1], rel[2] * dir[2]));
+        let tc = rel[0] * dir[0] + rel[1] * dir[1] + rel[2] * dir[2];
         let per_a = self.per_cube_side;
-        let wc = [0, 1, 2].map(|k| tc.mul_add(dir[k], -rel[k]) * per_a);
+        let wc = [
+            (origin[0] + tc * dir[0] - centre[0]) * per_a,
+            (origin[1] + tc * dir[1] - centre[1]) * per_a,
+            (origin[2] + tc * dir[2] - centre[2]) * per_a,
+        ];
         let [qa, qb, qc] = model.along(wc, dir);
         // wc ⟂ dir and |dir| = 1, so the root's squared distance from the centre is
         // |wc|² + r²: no square root per candidate.
-        let room = radius.mul_add(
-            radius,
-            -wc[0].mul_add(wc[0], wc[1].mul_add(wc[1], wc[2] * wc[2])),
-        );
+        let room = radius * radius - (wc[0] * wc[0] + wc[1] * wc[1] + wc[2] * wc[2]);
         let r = entering_root(qa, qb, qc)?;
         if r * r > room {
             return None;

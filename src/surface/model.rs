@@ -32,11 +32,13 @@ impl LocalModel {
     #[inline]
     pub fn value(&self, w: [f64; 3]) -> f64 {
         let c = self.coeffs.map(|v| v as f64);
-        // Fused multiply-adds (one instruction each on x86-64-v3).
-        let quad = c[4].mul_add(w[0] * w[0], c[5].mul_add(w[1] * w[1], c[6] * w[2] * w[2]));
-        let cross = c[7].mul_add(w[0] * w[1], c[8].mul_add(w[0] * w[2], c[9] * w[1] * w[2]));
-        let lin = c[1].mul_add(w[0], c[2].mul_add(w[1], c[3].mul_add(w[2], c[0])));
-        0.5f64.mul_add(quad, lin + cross)
+        c[0] + c[1] * w[0]
+            + c[2] * w[1]
+            + c[3] * w[2]
+            + 0.5 * (c[4] * w[0] * w[0] + c[5] * w[1] * w[1] + c[6] * w[2] * w[2])
+            + c[7] * w[0] * w[1]
+            + c[8] * w[0] * w[2]
+            + c[9] * w[1] * w[2]
     }
 
     /// m(w + s·d) = A·s² + B·s + C as [A, B, C]: the model along a line, with the
@@ -44,13 +46,13 @@ impl LocalModel {
     #[inline]
     pub fn along(&self, w: [f64; 3], d: [f64; 3]) -> [f64; 3] {
         let c = self.coeffs.map(|v| v as f64);
-        let dot = |a: [f64; 3], b: [f64; 3]| a[0].mul_add(b[0], a[1].mul_add(b[1], a[2] * b[2]));
         // H·d, H = [[hxx, hxy, hxz], [hxy, hyy, hyz], [hxz, hyz, hzz]].
         let hd = [
-            dot([c[4], c[7], c[8]], d),
-            dot([c[7], c[5], c[9]], d),
-            dot([c[8], c[9], c[6]], d),
+            c[4] * d[0] + c[7] * d[1] + c[8] * d[2],
+            c[7] * d[0] + c[5] * d[1] + c[9] * d[2],
+            c[8] * d[0] + c[9] * d[1] + c[6] * d[2],
         ];
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
         let g = [c[1], c[2], c[3]];
         [0.5 * dot(d, hd), dot(g, d) + dot(w, hd), self.value(w)]
     }
@@ -59,12 +61,10 @@ impl LocalModel {
     #[inline]
     pub fn gradient(&self, w: [f64; 3]) -> [f64; 3] {
         let c = self.coeffs.map(|v| v as f64);
-        let row =
-            |g: f64, h: [f64; 3]| h[0].mul_add(w[0], h[1].mul_add(w[1], h[2].mul_add(w[2], g)));
         [
-            row(c[1], [c[4], c[7], c[8]]),
-            row(c[2], [c[7], c[5], c[9]]),
-            row(c[3], [c[8], c[9], c[6]]),
+            c[1] + c[4] * w[0] + c[7] * w[1] + c[8] * w[2],
+            c[2] + c[5] * w[1] + c[7] * w[0] + c[9] * w[2],
+            c[3] + c[6] * w[2] + c[8] * w[0] + c[9] * w[1],
         ]
     }
 
