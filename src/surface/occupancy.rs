@@ -78,10 +78,6 @@ impl Occupancy {
         let (lo, block) = (lo.map(|c| c as f64), block as f64);
         let boundary = boundary(dims, &occupied);
         let boundary_groups = groups(dims, &boundary);
-        let boundary = boundary
-            .into_iter()
-            .map(|b| block_coords(dims, b))
-            .collect();
         Occupancy {
             lo,
             block,
@@ -200,34 +196,34 @@ impl Occupancy {
     }
 }
 
-/// Block index b of a grid of `dims` blocks as [ix, iy, iz].
-fn block_coords(dims: [usize; 3], b: usize) -> [usize; 3] {
+/// Index k of a grid of `dims` cells (x fastest) as [ix, iy, iz].
+fn grid_coords(dims: [usize; 3], k: usize) -> [usize; 3] {
     [
-        b % dims[0],
-        (b / dims[0]) % dims[1],
-        b / (dims[0] * dims[1]),
+        k % dims[0],
+        (k / dims[0]) % dims[1],
+        k / (dims[0] * dims[1]),
     ]
 }
 
 /// The groups (see `GROUP_BLOCKS`) that hold one of the given blocks, in index order.
-fn groups(dims: [usize; 3], blocks: &[usize]) -> Vec<[usize; 3]> {
+fn groups(dims: [usize; 3], blocks: &[[usize; 3]]) -> Vec<[usize; 3]> {
     let g = dims.map(|n| n.div_ceil(GROUP_BLOCKS));
     let mut marked = vec![false; g[0] * g[1] * g[2]];
-    for &b in blocks {
-        let gi = block_coords(dims, b).map(|i| i / GROUP_BLOCKS);
+    for b in blocks {
+        let gi = b.map(|i| i / GROUP_BLOCKS);
         marked[(gi[2] * g[1] + gi[1]) * g[0] + gi[0]] = true;
     }
     (0..marked.len())
         .filter(|&k| marked[k])
-        .map(|k| [k % g[0], (k / g[0]) % g[1], k / (g[0] * g[1])])
+        .map(|k| grid_coords(g, k))
         .collect()
 }
 
-/// The occupied blocks (indices) that have an empty face neighbour or lie on the grid's
-/// side. A ray from outside the occupied blocks enters them, and leaves them for the last
+/// The occupied blocks ([ix, iy, iz], in index order) that have an empty face neighbour or
+/// lie on the grid's side. A ray from outside the occupied blocks enters them, and leaves them for the last
 /// time, through such a block: the block walk moves face to face, so the block before the
 /// first occupied one is an empty face neighbour or outside the grid.
-fn boundary(dims: [usize; 3], occupied: &[bool]) -> Vec<usize> {
+fn boundary(dims: [usize; 3], occupied: &[bool]) -> Vec<[usize; 3]> {
     let [nx, ny, nz] = dims;
     let at = |i: usize, j: usize, k: usize| occupied[(k * ny + j) * nx + i];
     let mut out = Vec::new();
@@ -244,7 +240,7 @@ fn boundary(dims: [usize; 3], occupied: &[bool]) -> Vec<usize> {
                         || !at(i, j, k - 1)
                         || !at(i, j, k + 1))
                 {
-                    out.push((k * ny + j) * nx + i);
+                    out.push([i, j, k]);
                 }
             }
         }
