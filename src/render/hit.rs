@@ -187,8 +187,8 @@ impl<'a> HitFinder<'a> {
         let Some(first) = trace.next() else {
             return (None, 0);
         };
-        let (object, band) = s.object_and_band(first.point);
-        if object && eye_inside {
+        let cell = s.trace_cell(first.point);
+        if cell.is_object() && eye_inside {
             // The eye is inside the object: it sees the inside of the surface at once.
             let hit = SurfaceHit {
                 t: first.t,
@@ -201,24 +201,27 @@ impl<'a> HitFinder<'a> {
         // root: at the next step the same cell comes back as `prev`, and solving it again
         // would give the same answer.
         let mut unsolved = None;
-        if object || band {
-            if let Some(hit) = self.solve_around(first.point, None, origin, dir) {
+        if cell.is_object() || cell.is_band() {
+            if let Some(hit) = self.solve_around((first.point, cell.slot()), None, origin, dir) {
                 return (Some(hit), 0);
             }
             unsolved = Some(first.point);
         }
-        let (mut prev, mut prev_object, mut prev_band, mut steps) = (first.point, object, band, 0);
+        let (mut prev, mut prev_cell, mut steps) = (first.point, cell, 0);
         for tp in trace {
             steps += 1;
-            let (object, band) = s.object_and_band(tp.point);
+            let cell = s.trace_cell(tp.point);
             // At a class change, and in the band cells just inside it, look for the root.
             // Also in non-object band cells: the paper's line can pass a grazing surface
             // without ever stepping into an object cell (measured on the torus at 256²:
             // silhouette mismatch 0.89 % → 0.03 %).
-            if (object && !prev_object) || band {
+            if (cell.is_object() && !prev_cell.is_object()) || cell.is_band() {
                 // Only a band cell has a model to ask.
-                let other = (prev_band && unsolved != Some(prev)).then_some(prev);
-                if let Some(hit) = self.solve_around(tp.point, other, origin, dir) {
+                let other = prev_cell
+                    .slot()
+                    .filter(|_| unsolved != Some(prev))
+                    .map(|slot| (prev, Some(slot)));
+                if let Some(hit) = self.solve_around((tp.point, cell.slot()), other, origin, dir) {
                     return (Some(hit), steps);
                 }
                 unsolved = Some(tp.point);
@@ -226,26 +229,28 @@ impl<'a> HitFinder<'a> {
                 unsolved = None;
             }
             prev = tp.point;
-            prev_object = object;
-            prev_band = band;
+            prev_cell = cell;
         }
         (None, steps)
     }
 
-    /// The hit found from the model of cell c, or else of cell `other`. The paper's line
-    /// visits cells up to 0.83 a off the ray, so a candidate root is taken anywhere in the
-    /// model's own reach (the object cell's model first), and kept if it lies in that
-    /// cell, or else solved again with the model of the cell that holds it.
+    /// The hit found from the model of cell c, or else of cell `other` (each with its band
+    /// slot, None for a cell outside the band). The paper's line visits cells up to 0.83 a
+    /// off the ray, so a candidate root is taken anywhere in the model's own reach (the
+    /// object cell's model first), and kept if it lies in that cell, or else solved again
+    /// with the model of the cell that holds it.
     fn solve_around(
         &self,
-        c: [i64; 3],
-        other: Option<[i64; 3]>,
+        c: ([i64; 3], Option<usize>),
+        other: Option<([i64; 3], Option<usize>)>,
         origin: [f64; 3],
         dir: [f64; 3],
     ) -> Option<SurfaceHit> {
         let lattice = self.surface.lattice();
-        for c in std::iter::once(c).chain(other) {
-            let Some(first) = self.root_in_cell(c, origin, dir, SEARCH_RADIUS) else {
+        for (c, slot) in std::iter::once(c).chain(other) {
+            let Some(first) =
+                slot.and_then(|slot| self.root_in_cell(c, slot, origin, dir, SEARCH_RADIUS))
+            else {
                 continue;
             };
             // The root in lattice units from the model's frame (cube sides from c): no
@@ -255,7 +260,8 @@ impl<'a> HitFinder<'a> {
             let root = if q == c {
                 Some(first)
             } else {
-                self.root_in_cell(q, origin, dir, self.cell_radius)
+                let q_slot = self.surface.trace_cell(q).slot();
+                q_slot.and_then(|slot| self.root_in_cell(q, slot, origin, dir, self.cell_radius))
             };
             // The normal only for the root kept: most first roots lie in another cell.
             if let Some(hit) = root.and_then(|r| r.hit(origin, dir)) {
@@ -265,17 +271,17 @@ impl<'a> HitFinder<'a> {
         None
     }
 
-    /// The first entering root of band cell c's model along the ray within `radius` cube
-    /// sides of the cell centre.
+    /// The first entering root of band cell c's model (in band slot `slot`) along the ray
+    /// within `radius` cube sides of the cell centre.
     fn root_in_cell(
         &self,
         c: [i64; 3],
+        slot: usize,
         origin: [f64; 3],
         dir: [f64; 3],
         radius: f64,
     ) -> Option<Root<'a>> {
         let s = self.surface;
-        let slot = s.band().slot(c)?;
         let model = s.model(slot)?;
         let a = s.lattice().spacing();
         let centre = s.lattice().point_to_world(c);

@@ -13,10 +13,10 @@ use super::band::{pack, packable, unpack, BandKey, SurfaceBand};
 use super::classify::{Classification, OBJECT};
 use super::coefficient::quantize;
 use super::estimator::{Estimate, EstimatorSource};
-use super::flags::{TraceFlags, BAND};
 use super::model::{LocalModel, ModelFit};
 use super::moments::MomentWindow;
 use super::occupancy::Occupancy;
+use super::trace_cells::{TraceCell, TraceCells};
 use super::{gradient, SurfaceError};
 use std::sync::OnceLock;
 
@@ -35,7 +35,7 @@ pub struct SurfaceParams {
 pub struct Surface {
     lattice: Lattice,
     /// Object and band bits over the volume's box widened to hold every band cell.
-    flags: TraceFlags,
+    cells: TraceCells,
     band: SurfaceBand,
     model_fit: ModelFit,
     /// Each band cell's local model, fitted the first time a ray or a normal needs it.
@@ -141,7 +141,7 @@ impl Surface {
         let model_fit = ModelFit::new(&lattice, classification.layout(), &band);
         Surface {
             lattice,
-            flags: TraceFlags::new(&classification, band.points()),
+            cells: TraceCells::new(&classification, &band),
             models: (0..band.len()).map(|_| OnceLock::new()).collect(),
             occupancy: OnceLock::new(),
             band,
@@ -162,15 +162,20 @@ impl Surface {
     /// Whether lattice point p is an object sample.
     #[inline]
     pub fn is_object(&self, p: [i64; 3]) -> bool {
-        self.flags.get(p) & OBJECT != 0
+        self.cells.get(p).is_object()
     }
 
-    /// Whether lattice point p is an object sample, and whether it is a band cell: one
-    /// load (see `TraceFlags`). Inlined into the tracer's step loop.
-    #[inline(always)]
+    /// Whether lattice point p is an object sample, and whether it is a band cell.
     pub fn object_and_band(&self, p: [i64; 3]) -> (bool, bool) {
-        let f = self.flags.get(p);
-        (f & OBJECT != 0, f & BAND != 0)
+        let c = self.cells.get(p);
+        (c.is_object(), c.is_band())
+    }
+
+    /// Lattice point p's object bit and band slot: one load (see `TraceCells`). Inlined
+    /// into the tracer's step loop.
+    #[inline(always)]
+    pub fn trace_cell(&self, p: [i64; 3]) -> TraceCell {
+        self.cells.get(p)
     }
 
     /// Band cell p's signed distance to the boundary in world units (positive inside).
@@ -196,13 +201,13 @@ impl Surface {
         self.model(self.band.slot(p)?)?.normal([0.0; 3])
     }
 
-    /// Bytes of the band (coefficients, look-up and the model cache) and of the object
-    /// and band flags.
+    /// Bytes of the band (coefficients, look-up and the model cache) and of the trace
+    /// cells (object bits and band slots).
     pub fn bytes(&self) -> (usize, usize) {
         let models = self.models.capacity() * std::mem::size_of::<OnceLock<Option<LocalModel>>>();
         (
             self.band.bytes() + models + self.model_fit.bytes(),
-            self.flags.bytes(),
+            self.cells.bytes(),
         )
     }
 }

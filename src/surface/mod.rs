@@ -10,12 +10,12 @@ mod classify;
 mod coefficient;
 mod error;
 mod estimator;
-mod flags;
 mod gradient;
 mod model;
 mod moments;
 mod occupancy;
 mod solve;
+mod trace_cells;
 
 pub use band::{BandKey, SurfaceBand};
 pub use build::{Surface, SurfaceParams};
@@ -26,3 +26,4 @@ pub use estimator::{Estimator, EstimatorSource};
 pub use model::{LocalModel, MODEL_RADIUS};
 pub use moments::MomentOperator;
 pub use occupancy::Occupancy;
+pub use trace_cells::TraceCell;

@@ -1,21 +1,49 @@
-//! The tracers' view of the classification: the object and band bits of every lattice
-//! point of a box, one byte each. A lattice point is stored at (x, y >> sy, z >> sz), its
-//! other coordinates' parities following from x's (BCC: all three share one parity, sy = sz
-//! = 1) or from x + y (FCC: the sum is even, sz = 1). A tracer step's look-up is then a
-//! subtraction, a shift and a compare per axis, two multiply-adds and one load; the
-//! lattice's coset storage also needs a parity test, a coset table and a multiply per
-//! coset, 40 of a step's 93 instructions on the paper's case (callgrind). Memory: one byte
-//! per sample, over the box widened to hold the band cells just outside the volume.
+//! The tracers' view of the surface: per lattice point of a box, its object bit and, for a
+//! band cell, its band slot, in one 32-bit word. A lattice point is stored at
+//! (x, y >> sy, z >> sz), its other coordinates' parities following from x's (BCC: all
+//! three share one parity, sy = sz = 1) or from x + y (FCC: the sum is even, sz = 1). A
+//! tracer step's look-up is then a subtraction, a shift and a compare per axis, two
+//! multiply-adds and one load; the lattice's coset storage also needs a parity test, a
+//! coset table and a multiply per coset, 40 of a step's 93 instructions on the paper's case
+//! (callgrind). The slot is here because a model's look-up through the band's bricks is
+//! two dependent loads, and `perf` put 16 % of the model solves' time on the second (a
+//! cache miss on Marschner–Lobb, whose 300 k band cells span 24 MB of band and models):
+//! the step's own load already brings it. Memory: four bytes per sample, over the box
+//! widened to hold the band cells just outside the volume.
 
 use crate::lattice::{LatticeKind, LatticeLayout};
 
+use super::band::SurfaceBand;
 use super::classify::{Classification, OBJECT};
 
-/// The band bit: the point is a band cell.
-pub const BAND: u8 = 2;
+/// One lattice point's word: bit 0 the object bit, the rest the band slot + 1 (0: not a
+/// band cell).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TraceCell(u32);
+
+impl TraceCell {
+    /// Outside the box: no object, no band cell.
+    const EMPTY: TraceCell = TraceCell(0);
+
+    #[inline(always)]
+    pub fn is_object(self) -> bool {
+        self.0 & OBJECT as u32 != 0
+    }
+
+    #[inline(always)]
+    pub fn is_band(self) -> bool {
+        self.0 > 1
+    }
+
+    /// The band slot (`SurfaceBand::slot`) of a band cell.
+    #[inline(always)]
+    pub fn slot(self) -> Option<usize> {
+        (self.0 >> 1).checked_sub(1).map(|s| s as usize)
+    }
+}
 
 #[derive(Debug, Clone)]
-pub struct TraceFlags {
+pub struct TraceCells {
     /// The box's lowest corner, even on BCC and FCC (so an offset from it has the point's
     /// parities).
     lo: [i64; 3],
@@ -25,15 +53,14 @@ pub struct TraceFlags {
     dims: [u64; 3],
     /// Storage strides along y and z (x is 1).
     strides: [usize; 2],
-    flags: Vec<u8>,
+    cells: Vec<TraceCell>,
 }
 
-impl TraceFlags {
+impl TraceCells {
     /// The classification's object bits over its box widened by one coset stride (the
-    /// reach of a face neighbour, so that every band cell has a place), with the band bit
-    /// of every given point. The points must be samples or face neighbours of samples, as
-    /// band cells are.
-    pub fn new(classification: &Classification, band: impl Iterator<Item = [i64; 3]>) -> Self {
+    /// reach of a face neighbour, so that every band cell has a place), with the slot of
+    /// every band cell. Band cells are samples or face neighbours of samples.
+    pub fn new(classification: &Classification, band: &SurfaceBand) -> Self {
         let layout: &LatticeLayout = classification.layout();
         let kind = layout.kind();
         let s = kind.coset_stride();
@@ -46,12 +73,12 @@ impl TraceFlags {
         };
         let dims = [0, 1, 2].map(|a| (((hi[a] - lo[a]) >> shifts[a]) + 1) as u64);
         let strides = [dims[0] as usize, (dims[0] * dims[1]) as usize];
-        let mut grid = TraceFlags {
+        let mut grid = TraceCells {
             lo,
             shifts,
             dims,
             strides,
-            flags: vec![0; (dims[0] * dims[1] * dims[2]) as usize],
+            cells: vec![TraceCell::EMPTY; (dims[0] * dims[1] * dims[2]) as usize],
         };
         // Coset rows along x: a coset's points are a stride apart in x, so 2 (BCC, FCC) or
         // 1 (CC) apart in storage.
@@ -68,15 +95,18 @@ impl TraceFlags {
                     ];
                     let to = grid.index(first).expect("a sample lies in the widened box");
                     for (i, &f) in data[from..from + nx].iter().enumerate() {
-                        grid.flags[to + i * s as usize] = f & OBJECT;
+                        grid.cells[to + i * s as usize] = TraceCell((f & OBJECT) as u32);
                     }
                 }
             }
         }
+        // A band cell holds at least 60 bytes elsewhere (key, models, bricks): 2³¹ of
+        // them cannot be in memory.
+        assert!(band.len() < (1 << 31) - 1, "{} band cells", band.len());
         let mut outside = 0;
-        for p in band {
+        for (slot, p) in band.points().enumerate() {
             match grid.index(p) {
-                Some(i) => grid.flags[i] |= BAND,
+                Some(i) => grid.cells[i].0 |= (slot as u32 + 1) << 1,
                 None => outside += 1,
             }
         }
@@ -95,14 +125,13 @@ impl TraceFlags {
         Some(r[0] as usize + r[1] as usize * self.strides[0] + r[2] as usize * self.strides[1])
     }
 
-    /// The flags of lattice point p (`OBJECT`, `BAND`); 0 outside the box, where no band
-    /// cell is.
+    /// Lattice point p's word; empty outside the box, where no band cell is.
     #[inline(always)]
-    pub fn get(&self, p: [i64; 3]) -> u8 {
-        self.index(p).map_or(0, |i| self.flags[i])
+    pub fn get(&self, p: [i64; 3]) -> TraceCell {
+        self.index(p).map_or(TraceCell::EMPTY, |i| self.cells[i])
     }
 
     pub fn bytes(&self) -> usize {
-        self.flags.len()
+        self.cells.len() * std::mem::size_of::<TraceCell>()
     }
 }
