@@ -250,7 +250,11 @@ impl Caster<'_> {
         let (w, h) = (self.camera.width(), self.camera.height());
         let mut out = TileOut {
             colors: Vec::with_capacity((TILE * TILE) as usize),
-            centre: Vec::new(),
+            centre: Vec::with_capacity(if keep_centre {
+                (TILE * TILE) as usize
+            } else {
+                0
+            }),
             hits: 0,
             tally: Tally::default(),
         };
@@ -263,8 +267,13 @@ impl Caster<'_> {
                 } else {
                     let (x, y) = (f64::from(i) + 0.5, f64::from(j) + 0.5);
                     let (c, hit) = self.sample(x, y, &mut out.tally)?;
-                    out.centre
-                        .push(hit.map(|h| (h.t as f32, h.normal.map(|c| c as f32))));
+                    // Kept only for the buffers and the adaptive pass: unasked, 20 bytes a
+                    // pixel written by the workers and read back here were 17 % of a
+                    // Marschner–Lobb frame's cache misses (callgrind's cache simulation).
+                    if keep_centre {
+                        out.centre
+                            .push(hit.map(|h| (h.t as f32, h.normal.map(|c| c as f32))));
+                    }
                     if grid > 1 {
                         let (color, any) = self.supersample(i, j, grid, &mut out.tally)?;
                         (color, any || hit.is_some())
