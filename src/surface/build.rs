@@ -34,7 +34,7 @@ pub struct SurfaceParams {
 #[derive(Debug, Clone)]
 pub struct Surface {
     lattice: Lattice,
-    /// Object and band bits over the volume's box widened to hold every band cell.
+    /// Object bits and band slots over the volume's box widened to hold every band cell.
     cells: TraceCells,
     band: SurfaceBand,
     model_fit: ModelFit,
