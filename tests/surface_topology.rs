@@ -220,6 +220,10 @@ fn the_band_is_exactly_the_cells_touching_a_surface_face() {
                     let object = volume.grid.get(p).is_some_and(|&v| v >= 0.5);
                     let expected = (object, band.contains(&p));
                     assert_eq!(surface.object_and_band(p), expected, "{kind} {p:?}");
+                    // The tracers' word carries the band's own slot for the cell.
+                    let cell = surface.trace_cell(p);
+                    assert_eq!(cell.slot(), surface.band().slot(p), "{kind} {p:?}");
+                    assert_eq!(cell.is_object(), object, "{kind} {p:?}");
                 }
             }
         }

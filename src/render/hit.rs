@@ -220,7 +220,7 @@ impl<'a> HitFinder<'a> {
                 let other = prev_cell
                     .slot()
                     .filter(|_| unsolved != Some(prev))
-                    .map(|slot| (prev, Some(slot)));
+                    .map(|slot| (prev, slot));
                 if let Some(hit) = self.solve_around((tp.point, cell.slot()), other, origin, dir) {
                     return (Some(hit), steps);
                 }
@@ -234,20 +234,20 @@ impl<'a> HitFinder<'a> {
         (None, steps)
     }
 
-    /// The hit found from the model of cell c, or else of cell `other` (each with its band
-    /// slot, None for a cell outside the band). The paper's line visits cells up to 0.83 a
+    /// The hit found from the model of cell c, or else of band cell `other` (each with its
+    /// band slot; c's is None when c is not a band cell). The paper's line visits cells up to 0.83 a
     /// off the ray, so a candidate root is taken anywhere in the model's own reach (the
     /// object cell's model first), and kept if it lies in that cell, or else solved again
     /// with the model of the cell that holds it.
     fn solve_around(
         &self,
         c: ([i64; 3], Option<usize>),
-        other: Option<([i64; 3], Option<usize>)>,
+        other: Option<([i64; 3], usize)>,
         origin: [f64; 3],
         dir: [f64; 3],
     ) -> Option<SurfaceHit> {
         let lattice = self.surface.lattice();
-        for (c, slot) in std::iter::once(c).chain(other) {
+        for (c, slot) in std::iter::once(c).chain(other.map(|(p, slot)| (p, Some(slot)))) {
             let Some(first) =
                 slot.and_then(|slot| self.root_in_cell(c, slot, origin, dir, SEARCH_RADIUS))
             else {
