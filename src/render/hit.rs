@@ -235,10 +235,10 @@ impl<'a> HitFinder<'a> {
     }
 
     /// The hit found from the model of cell c, or else of band cell `other` (each with its
-    /// band slot; c's is None when c is not a band cell). The paper's line visits cells up to 0.83 a
-    /// off the ray, so a candidate root is taken anywhere in the model's own reach (the
-    /// object cell's model first), and kept if it lies in that cell, or else solved again
-    /// with the model of the cell that holds it.
+    /// band slot; c's is None when c is not a band cell). The paper's line visits cells up
+    /// to 0.83 a off the ray, so a candidate root is taken anywhere in the model's own reach
+    /// (the object cell's model first), and kept if it lies in that cell, or else solved
+    /// again with the model of the cell that holds it.
     fn solve_around(
         &self,
         c: ([i64; 3], Option<usize>),

@@ -220,9 +220,9 @@ fn groups(dims: [usize; 3], blocks: &[[usize; 3]]) -> Vec<[usize; 3]> {
 }
 
 /// The occupied blocks ([ix, iy, iz], in index order) that have an empty face neighbour or
-/// lie on the grid's side. A ray from outside the occupied blocks enters them, and leaves them for the last
-/// time, through such a block: the block walk moves face to face, so the block before the
-/// first occupied one is an empty face neighbour or outside the grid.
+/// lie on the grid's side. A ray from outside the occupied blocks enters them, and leaves
+/// them for the last time, through such a block: the block walk moves face to face, so
+/// the block before the first occupied one is an empty face neighbour or outside the grid.
 fn boundary(dims: [usize; 3], occupied: &[bool]) -> Vec<[usize; 3]> {
     let [nx, ny, nz] = dims;
     let at = |i: usize, j: usize, k: usize| occupied[(k * ny + j) * nx + i];
