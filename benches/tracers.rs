@@ -2,6 +2,7 @@
 //! `cargo bench --bench tracers`
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion, Throughput};
+use latticeray::geometry::normalize;
 use latticeray::lattice::{CellWalk, DiscreteLine, LatticeKind, SegmentLine};
 
 /// Deterministic rays: origins in a 64³ box, random directions, 256 lattice units long.
@@ -39,17 +40,14 @@ fn count_steps<I: Iterator<Item = latticeray::lattice::TracePoint>>(it: I) -> u6
 fn bench_tracers(c: &mut Criterion) {
     let rays = rays(256);
     for kind in LatticeKind::ALL {
-        let scale = |d: [f64; 3]| {
-            let m = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-            d.map(|x| x / m)
-        };
+        let unit = |d: [f64; 3]| normalize(d).expect("a random direction is not zero");
         let line_steps: u64 = rays
             .iter()
-            .map(|(o, d)| count_steps(DiscreteLine::new(kind, *o, scale(*d), 0.0, LENGTH).unwrap()))
+            .map(|(o, d)| count_steps(DiscreteLine::new(kind, *o, unit(*d), 0.0, LENGTH).unwrap()))
             .sum();
         let walk_steps: u64 = rays
             .iter()
-            .map(|(o, d)| count_steps(CellWalk::new(kind, *o, scale(*d), 0.0, LENGTH).unwrap()))
+            .map(|(o, d)| count_steps(CellWalk::new(kind, *o, unit(*d), 0.0, LENGTH).unwrap()))
             .sum();
         let mut g = c.benchmark_group(format!("tracer/{kind}"));
         g.throughput(Throughput::Elements(line_steps));
@@ -57,7 +55,7 @@ fn bench_tracers(c: &mut Criterion) {
             b.iter(|| {
                 rays.iter()
                     .map(|(o, d)| {
-                        count_steps(DiscreteLine::new(kind, *o, scale(*d), 0.0, LENGTH).unwrap())
+                        count_steps(DiscreteLine::new(kind, *o, unit(*d), 0.0, LENGTH).unwrap())
                     })
                     .sum::<u64>()
             })
@@ -67,7 +65,7 @@ fn bench_tracers(c: &mut Criterion) {
             b.iter(|| {
                 rays.iter()
                     .map(|(o, d)| {
-                        count_steps(CellWalk::new(kind, *o, scale(*d), 0.0, LENGTH).unwrap())
+                        count_steps(CellWalk::new(kind, *o, unit(*d), 0.0, LENGTH).unwrap())
                     })
                     .sum::<u64>()
             })
@@ -76,7 +74,7 @@ fn bench_tracers(c: &mut Criterion) {
             .iter()
             .map(|(o, d)| {
                 let p = latticeray::lattice::nearest(kind, *o);
-                let e = scale(*d);
+                let e = unit(*d);
                 let q = latticeray::lattice::nearest(kind, [0, 1, 2].map(|a| o[a] + LENGTH * e[a]));
                 (p, q)
             })

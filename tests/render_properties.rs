@@ -1,8 +1,8 @@
 //! Properties of the camera, sample pattern and shading over random inputs.
 
+use latticeray::geometry::{dot, length, normalize, sub};
 use latticeray::render::antialias::sample_positions;
 use latticeray::render::shading::to_rgb8;
-use latticeray::render::vec3::{dot, length, normalize, sub};
 use latticeray::render::{shade, Camera, CameraSpec, LightSpec, Lights, Material, Projection};
 use proptest::prelude::*;
 

@@ -4,6 +4,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::geometry::dot;
 use crate::render::{Camera, Frame};
 use crate::volume::synthetic::AnalyticField;
 
@@ -46,7 +47,7 @@ pub fn frame_errors(
             match truth {
                 Some(t) if ours => {
                     let n = normal[k].map(|c| c as f64);
-                    let cos = n[0] * t.normal[0] + n[1] * t.normal[1] + n[2] * t.normal[2];
+                    let cos = dot(n, t.normal);
                     let angle = cos.clamp(-1.0, 1.0).acos().to_degrees();
                     (true, true, angle, (depth[k] as f64 - t.t).abs())
                 }

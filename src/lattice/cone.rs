@@ -3,6 +3,7 @@
 //! it is d = a·A + b·B + c·C with a, b, c ≥ 0. CC has 8 cones, BCC 24, FCC 20.
 
 use super::LatticeKind;
+use crate::geometry::{add_i, cross, dot};
 
 /// One direction cone: an id in 0..cone_count and its three step vectors (face neighbours).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,7 +27,7 @@ impl ConeDecomposition {
     /// the tracer needs them once per ray).
     #[inline]
     pub fn coordinates(&self, v: [f64; 3]) -> [f64; 3] {
-        self.rows.map(|r| r[0] * v[0] + r[1] * v[1] + r[2] * v[2])
+        self.rows.map(|r| dot(r, v))
     }
 }
 
@@ -52,10 +53,6 @@ fn unit(axis: usize, s: i64) -> [i64; 3] {
     let mut e = [0; 3];
     e[axis] = s;
     e
-}
-
-fn add(a: [i64; 3], b: [i64; 3]) -> [i64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
 /// Axes sorted by decreasing |d|, ties by axis index: one fixed rule. (A three-element
@@ -93,9 +90,9 @@ pub fn decompose(kind: LatticeKind, d: [f64; 3]) -> ConeDecomposition {
         LatticeKind::Bcc => {
             let [p, q, r] = sorted_axes(d);
             let a_vec = unit(p, 2 * s[p]);
-            let pq = add(unit(p, s[p]), unit(q, s[q]));
-            let b_vec = add(pq, unit(r, 1));
-            let c_vec = add(pq, unit(r, -1));
+            let pq = add_i(unit(p, s[p]), unit(q, s[q]));
+            let b_vec = add_i(pq, unit(r, 1));
+            let c_vec = add_i(pq, unit(r, -1));
             // q is one of the two other axes: index 0 or 1 among them.
             let q_rank = if q == (p + 1) % 3 { 0 } else { 1 };
             let id = ((p * 2 + q_rank) * 4 + ((s[p] < 0) as usize) * 2 + (s[q] < 0) as usize) as u8;
@@ -130,9 +127,9 @@ pub fn decompose(kind: LatticeKind, d: [f64; 3]) -> ConeDecomposition {
                 // Axis cone: the four-face vertex ±e_p, split along one diagonal by the sign of d_r.
                 let ep = unit(p, s[p]);
                 let steps = [
-                    add(ep, unit(q, 1)),
-                    add(ep, unit(q, -1)),
-                    add(ep, unit(r, s[r])),
+                    add_i(ep, unit(q, 1)),
+                    add_i(ep, unit(q, -1)),
+                    add_i(ep, unit(r, s[r])),
                 ];
                 let id = (8 + p * 4 + ((s[p] < 0) as usize) * 2 + (s[r] < 0) as usize) as u8;
                 let coeffs = [(m[p] - m[r] + d[q]) / 2.0, (m[p] - m[r] - d[q]) / 2.0, m[r]];
@@ -195,10 +192,7 @@ fn solve_integer(steps: [[i64; 3]; 3], d: [i64; 3]) -> [i64; 3] {
 /// Continuous coordinates of `v` in a cone's basis (Cramer's rule in f64).
 pub fn in_cone_basis(steps: [[i64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
     let f = |a: [i64; 3]| a.map(|c| c as f64);
-    let det3 = |a: [f64; 3], b: [f64; 3], c: [f64; 3]| {
-        a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
-            + a[2] * (b[0] * c[1] - b[1] * c[0])
-    };
+    let det3 = |a: [f64; 3], b: [f64; 3], c: [f64; 3]| dot(a, cross(b, c));
     let (a, b, c) = (f(steps[0]), f(steps[1]), f(steps[2]));
     let det = det3(a, b, c);
     [

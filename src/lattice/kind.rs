@@ -176,11 +176,3 @@ impl FromStr for LatticeKind {
         }
     }
 }
-
-pub(crate) fn dot_i(a: [i64; 3], b: [i64; 3]) -> i64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-pub(crate) fn dot_if(a: [i64; 3], b: [f64; 3]) -> f64 {
-    a[0] as f64 * b[0] + a[1] as f64 * b[1] + a[2] as f64 * b[2]
-}

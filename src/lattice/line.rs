@@ -5,8 +5,9 @@
 //! three-way comparison and one addition per step.
 
 use super::cone::{decompose, decompose_integer, Cone};
-use super::geometry::{check_finite, check_range, nearest};
+use super::placement::{check_finite, check_range, nearest};
 use super::{LatticeError, LatticeKind, TracePoint};
+use crate::geometry::{add_i, sub, sub_i};
 
 /// The stepping rule shared by both forms of the line: three keys (the parameter of the
 /// next step along each cone vector) and their increments. Picks the smallest key, ties to
@@ -229,11 +230,7 @@ impl Iterator for DiscreteLine {
             return None;
         }
         let s = pick(&self.cone.steps, x);
-        self.point = [
-            self.point[0] + s[0],
-            self.point[1] + s[1],
-            self.point[2] + s[2],
-        ];
+        self.point = add_i(self.point, s);
         self.steps += 1;
         Some(TracePoint {
             point: self.point,
@@ -262,7 +259,7 @@ pub struct SegmentLine {
 
 impl SegmentLine {
     pub fn new(kind: LatticeKind, p: [i64; 3], q: [i64; 3]) -> Result<Self, LatticeError> {
-        let d = [q[0] - p[0], q[1] - p[1], q[2] - p[2]];
+        let d = sub_i(q, p);
         let (cone, n) = if d == [0, 0, 0] {
             (decompose(kind, [1.0, 0.0, 0.0]).cone, [0, 0, 0])
         } else {
@@ -321,11 +318,7 @@ impl Iterator for SegmentLine {
             self.dda.incs[x] = 0;
         }
         let s = self.cone.steps[x];
-        self.point = [
-            self.point[0] + s[0],
-            self.point[1] + s[1],
-            self.point[2] + s[2],
-        ];
+        self.point = add_i(self.point, s);
         Some(TracePoint {
             point: self.point,
             t: key as f64 / self.key_scale,
@@ -363,7 +356,7 @@ pub fn trace_segment(
             Ok(SegmentLine::new(kind, nearest(kind, from), nearest(kind, to))?.collect())
         }
         Tracer::Walk => {
-            let d = [to[0] - from[0], to[1] - from[1], to[2] - from[2]];
+            let d = sub(to, from);
             Ok(super::CellWalk::new(kind, from, d, 0.0, 1.0)?.collect())
         }
     }

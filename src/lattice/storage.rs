@@ -5,6 +5,7 @@
 //! costs exactly `size_of::<T>()` bytes per sample (4 bytes for f32) plus a few words.
 
 use super::{LatticeError, LatticeKind};
+use crate::geometry::add_i;
 
 /// One cubic sub-grid: points first + stride·(i, j, k), i < dims[0], …
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -162,7 +163,7 @@ impl LatticeLayout {
         offsets
             .iter()
             .map(|n| {
-                let q = [first[0] + n[0], first[1] + n[1], first[2] + n[2]];
+                let q = add_i(first, *n);
                 let c2 = kind.coset_of(q);
                 let f2 = self.cosets[c2].first;
                 (c2, [0, 1, 2].map(|a| (q[a] - f2[a]).div_euclid(stride)))
@@ -173,7 +174,7 @@ impl LatticeLayout {
     /// Storage index of the face neighbour p + n of the point at `index`, if it is held.
     pub fn neighbour_index(&self, p: [i64; 3], face: usize) -> Option<usize> {
         let n = self.kind.faces()[face];
-        self.index([p[0] + n[0], p[1] + n[1], p[2] + n[2]])
+        self.index(add_i(p, n))
     }
 }
 

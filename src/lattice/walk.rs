@@ -5,7 +5,8 @@
 //! p·d grows strictly and no cell repeats.
 
 use super::line::{ray_start, RaySpan, RayStart};
-use super::{dot_i, dot_if, LatticeError, LatticeKind, TracePoint};
+use super::{LatticeError, LatticeKind, TracePoint};
+use crate::geometry::{add_i, dot_i, dot_if};
 
 /// At most 7 faces of a BCC cell face forwards (6 for FCC, 3 for CC).
 const MAX_FORWARD: usize = 7;
@@ -126,11 +127,7 @@ impl Iterator for CellWalk {
             *pn += step;
         }
         let n = self.normals[best];
-        self.point = [
-            self.point[0] + n[0],
-            self.point[1] + n[1],
-            self.point[2] + n[2],
-        ];
+        self.point = add_i(self.point, n);
         self.steps += 1;
         Some(TracePoint {
             point: self.point,

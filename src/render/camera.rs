@@ -10,8 +10,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::vec3::{add, cross, dot, is_finite, normalize, scale, sub};
 use super::RenderError;
+use crate::geometry::{add, at, cross, dot, is_finite, length, normalize, scale, sub};
 
 /// Field of view used when a perspective camera gives none (the contract's example).
 pub const DEFAULT_FOV_DEG: f64 = 30.0;
@@ -57,7 +57,7 @@ pub struct Ray {
 impl Ray {
     /// The point at distance `t` along the ray.
     pub fn at(&self, t: f64) -> [f64; 3] {
-        add(self.origin, scale(self.direction, t))
+        at(self.origin, self.direction, t)
     }
 }
 
@@ -98,8 +98,8 @@ impl Camera {
         // Reject an up vector within ~1e-9 rad of the view direction relative to its own
         // length: the basis would be dominated by rounding.
         let side = cross(forward, spec.up);
-        let up_len = super::vec3::length(spec.up);
-        if up_len == 0.0 || super::vec3::length(side) <= 1e-9 * up_len {
+        let up_len = length(spec.up);
+        if up_len == 0.0 || length(side) <= 1e-9 * up_len {
             return Err(up_parallel);
         }
         let right = normalize(side).ok_or(up_parallel)?;
@@ -223,7 +223,7 @@ impl Camera {
     pub fn project_box(&self, lo: [f64; 3], hi: [f64; 3]) -> Option<BoxImage> {
         let centre = [0, 1, 2].map(|a| (lo[a] + hi[a]) / 2.0);
         let half = [0, 1, 2].map(|a| (hi[a] - lo[a]) / 2.0);
-        let radius = dot(half, half).sqrt();
+        let radius = length(half);
         let rel = sub(centre, self.eye);
         let (cr, cu, cf) = (
             dot(rel, self.right),
@@ -251,8 +251,8 @@ impl Camera {
                     cu / cf,
                     radius * (cf * cf + cr * cr).sqrt() / den,
                     radius * (cf * cf + cu * cu).sqrt() / den,
-                    dot(gap, gap).sqrt(),
-                    dot(reach, reach).sqrt(),
+                    length(gap),
+                    length(reach),
                 )
             }
             Projection::Orthographic => {
@@ -295,7 +295,6 @@ fn check_finite(field: &'static str, v: [f64; 3]) -> Result<(), RenderError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::vec3::{dot, length};
 
     fn spec() -> CameraSpec {
         CameraSpec {

@@ -8,6 +8,7 @@
 //! goes on. So the hit point and the normal come from the coefficients, and neither the
 //! image nor the buffers show the facets of the Voronoi cells.
 
+use crate::geometry::{at, dot, scale, sub};
 use crate::lattice::{
     clip_ray_to_box_inverse, nearest, CellWalk, DiscreteLine, LatticeError, TracePoint, Tracer,
 };
@@ -56,14 +57,6 @@ pub struct HitFinder<'a> {
     per_cube_side: f64,
     /// Lattice units per cube side (the coset stride).
     units_per_cube_side: f64,
-}
-
-fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
-fn scale(a: [f64; 3], s: f64) -> [f64; 3] {
-    [a[0] * s, a[1] * s, a[2] * s]
 }
 
 impl<'a> HitFinder<'a> {
@@ -192,7 +185,7 @@ impl<'a> HitFinder<'a> {
             // The eye is inside the object: it sees the inside of the surface at once.
             let hit = SurfaceHit {
                 t: first.t,
-                point: add(origin, scale(dir, first.t)),
+                point: at(origin, dir, first.t),
                 normal: scale(dir, -1.0),
             };
             return (Some(hit), 0);
@@ -286,29 +279,19 @@ impl<'a> HitFinder<'a> {
         let a = s.lattice().spacing();
         let centre = s.lattice().point_to_world(c);
         // Parametrise by s (cube sides) around the ray point nearest the cell centre.
-        let rel = [
-            centre[0] - origin[0],
-            centre[1] - origin[1],
-            centre[2] - origin[2],
-        ];
-        let tc = rel[0] * dir[0] + rel[1] * dir[1] + rel[2] * dir[2];
-        let per_a = self.per_cube_side;
-        let wc = [
-            (origin[0] + tc * dir[0] - centre[0]) * per_a,
-            (origin[1] + tc * dir[1] - centre[1]) * per_a,
-            (origin[2] + tc * dir[2] - centre[2]) * per_a,
-        ];
+        let tc = dot(sub(centre, origin), dir);
+        let wc = scale(sub(at(origin, dir, tc), centre), self.per_cube_side);
         let [qa, qb, qc] = model.along(wc, dir);
         // wc ⟂ dir and |dir| = 1, so the root's squared distance from the centre is
         // |wc|² + r²: no square root per candidate.
-        let room = radius * radius - (wc[0] * wc[0] + wc[1] * wc[1] + wc[2] * wc[2]);
+        let room = radius * radius - dot(wc, wc);
         let r = entering_root(qa, qb, qc)?;
         if r * r > room {
             return None;
         }
         Some(Root {
             t: tc + r * a,
-            w: add(wc, scale(dir, r)),
+            w: at(wc, dir, r),
             model,
         })
     }
@@ -326,7 +309,7 @@ impl Root<'_> {
     fn hit(&self, origin: [f64; 3], dir: [f64; 3]) -> Option<SurfaceHit> {
         Some(SurfaceHit {
             t: self.t,
-            point: add(origin, scale(dir, self.t)),
+            point: at(origin, dir, self.t),
             normal: self.model.normal(self.w)?,
         })
     }

@@ -11,7 +11,6 @@ mod npy;
 pub mod outputs;
 pub mod raycast;
 pub mod shading;
-pub mod vec3;
 
 pub use antialias::{Antialias, EdgeThresholds};
 pub use atomic::write_atomic;

@@ -10,8 +10,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::vec3::{dot, is_finite, normalize, scale};
 use super::RenderError;
+use crate::geometry::{add, dot, is_finite, normalize, scale};
 
 /// Most lights a scene may have.
 pub const MAX_LIGHTS: usize = 8;
@@ -221,7 +221,7 @@ pub fn shade_shadowed(
         }
         diffuse += strength * material.diffuse * n_dot_l;
         // Blinn–Phong half vector; l + v = 0 (light exactly behind the eye's view) has none.
-        if let Some(half) = normalize(super::vec3::add(light.direction, view_dir)) {
+        if let Some(half) = normalize(add(light.direction, view_dir)) {
             let n_dot_h = dot(normal, half).max(0.0);
             specular += strength * material.specular * blinn_power(n_dot_h, material.shininess);
         }

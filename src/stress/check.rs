@@ -3,6 +3,7 @@
 //! bound set by the box and the lattice, and the hits and errors are within the case's
 //! tolerance.
 
+use crate::geometry::length;
 use crate::job::{JobOutput, VolumeInput};
 
 /// Which pixels must be hit.
@@ -61,7 +62,7 @@ pub const STEPS_SLACK: f64 = 64.0;
 /// The step bound of a job over `input`, from its stats' lattice spacing.
 pub fn step_bound(input: &VolumeInput, spacing: f64) -> f64 {
     let w = input.world_max();
-    let diagonal = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+    let diagonal = length(w);
     STEPS_PER_CUBE_SIDE * diagonal / spacing + STEPS_SLACK
 }
 

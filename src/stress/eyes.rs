@@ -4,6 +4,7 @@
 
 use serde_json::json;
 
+use crate::geometry::length;
 use crate::lattice::{Lattice, LatticeKind};
 
 use super::cases::{sphere_scene, Expect, StressCase, LATTICES};
@@ -97,8 +98,7 @@ fn inside_and_far_cases() -> Vec<StressCase> {
     let r = (N - 1) as f64 / 3.0;
     let far = 1.0e6;
     let dir: [f64; 3] = [0.8, -0.5, 0.33];
-    let len = dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2];
-    let far_eye = [0, 1, 2].map(|a| c + far * dir[a] / len.sqrt());
+    let far_eye = [0, 1, 2].map(|a| c + far * dir[a] / length(dir));
     // Wide enough to hold the sphere with a margin.
     let far_fov = (2.0 * (1.5 * r / far).atan()).to_degrees();
     for kind in LATTICES {

@@ -8,6 +8,7 @@ use std::collections::BTreeSet;
 
 use serde_json::{json, Value};
 
+use crate::geometry::{add_i, normalize};
 use crate::lattice::{decompose, LatticeKind};
 
 use super::cases::{sphere_scene, up_for, Expect, StressCase, ESTIMATORS, LATTICES};
@@ -17,10 +18,6 @@ const GROUP: &str = "rays";
 /// The sphere's volume side: radius 11/3 samples, big enough to be well estimated.
 const N: usize = 12;
 
-fn add(a: [i64; 3], b: [i64; 3]) -> [i64; 3] {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-
 /// Face normals, cone boundaries and cone centres of a lattice (lattice units), each once.
 pub fn special_directions(kind: LatticeKind) -> Vec<(&'static str, [i64; 3])> {
     let faces = kind.faces();
@@ -28,7 +25,7 @@ pub fn special_directions(kind: LatticeKind) -> Vec<(&'static str, [i64; 3])> {
     for &a in faces {
         for &b in faces {
             for &c in faces {
-                let d = add(add(a, b), c);
+                let d = add_i(add_i(a, b), c);
                 if d != [0; 3] {
                     let cone = decompose(kind, d.map(|x| x as f64)).cone;
                     cones.insert((cone.id, cone.steps));
@@ -40,18 +37,16 @@ pub fn special_directions(kind: LatticeKind) -> Vec<(&'static str, [i64; 3])> {
     let mut boundaries = BTreeSet::new();
     for (_, s) in &cones {
         for (i, j) in [(0, 1), (1, 2), (0, 2)] {
-            boundaries.insert(add(s[i], s[j]));
+            boundaries.insert(add_i(s[i], s[j]));
         }
-        out.push(("cone centre", add(add(s[0], s[1]), s[2])));
+        out.push(("cone centre", add_i(add_i(s[0], s[1]), s[2])));
     }
     out.extend(boundaries.into_iter().map(|d| ("cone boundary", d)));
     out
 }
 
 fn unit(d: [i64; 3]) -> [f64; 3] {
-    let f = d.map(|x| x as f64);
-    let len = (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
-    f.map(|x| x / len)
+    normalize(d.map(|x| x as f64)).expect("a special direction is not zero")
 }
 
 fn camera_along(d: [f64; 3], orthographic: bool) -> Value {

@@ -5,6 +5,7 @@
 
 use serde_json::{json, Value};
 
+use crate::geometry::length;
 use crate::lattice::LatticeKind;
 use crate::volume::CubicVolume;
 
@@ -49,7 +50,7 @@ fn ball(n: usize, r: f64) -> impl Fn(usize, usize, usize) -> f64 {
     let c = (n - 1) as f64 / 2.0;
     move |i, j, k| {
         let d = [i, j, k].map(|x| x as f64 - c);
-        r - (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+        r - length(d)
     }
 }
 

@@ -6,6 +6,7 @@
 use rayon::prelude::*;
 use std::collections::HashMap;
 
+use crate::geometry::{add_i, length};
 use crate::lattice::{Lattice, LatticeGrid};
 use crate::volume::LatticeVolume;
 
@@ -215,10 +216,11 @@ impl Surface {
 /// The distance of the inscribed sphere of a cell: the closest its boundary comes to its
 /// centre (cube sides: CC ½, BCC √3/4, FCC √2/4).
 fn inradius(lattice: &Lattice) -> f64 {
-    let n = lattice.kind.faces().iter().map(|n| {
-        let f = n.map(|c| c as f64);
-        (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt()
-    });
+    let n = lattice
+        .kind
+        .faces()
+        .iter()
+        .map(|n| length(n.map(|c| c as f64)));
     n.fold(f64::INFINITY, f64::min) / 2.0 * lattice.unit_length()
 }
 
@@ -353,7 +355,7 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
                         });
                         if !neighbour_object {
                             let m = faces[f];
-                            acc.push(pack([p[0] + m[0], p[1] + m[1], p[2] + m[2]]));
+                            acc.push(pack(add_i(p, m)));
                         }
                     }
                     acc.push(pack(p));
@@ -391,7 +393,7 @@ fn reclassify(
         for &k in &frontier {
             let p = unpack(k);
             for n in faces {
-                let q = [p[0] + n[0], p[1] + n[1], p[2] + n[2]];
+                let q = add_i(p, *n);
                 if layout.contains(q) && reach.insert(pack(q), ()).is_none() {
                     next.push(pack(q));
                 }

@@ -4,6 +4,7 @@
 //! the first-order estimate can overshoot badly a cell away from the surface, where the
 //! gradient is already small.
 
+use crate::geometry::{dot, length, scale, sub};
 use crate::volume::ScalarField;
 
 use super::estimator::Estimate;
@@ -13,19 +14,11 @@ const FLAT: f64 = 1e-12;
 /// Newton/bisection iterations at most; each costs one field evaluation.
 const MAX_ITER: usize = 12;
 
-fn norm(g: [f64; 3]) -> f64 {
-    (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt()
-}
-
-fn along(x: [f64; 3], n: [f64; 3], s: f64) -> [f64; 3] {
-    [x[0] - s * n[0], x[1] - s * n[1], x[2] - s * n[2]]
-}
-
 /// The estimate at world position x, searching at most `reach` (world units) either way;
 /// None where the field is flat or the surface is not within reach along the gradient.
 pub fn estimate(field: &dyn ScalarField, x: [f64; 3], iso: f64, reach: f64) -> Option<Estimate> {
     let (v0, g0) = field.value_gradient(x);
-    let m0 = norm(g0);
+    let m0 = length(g0);
     if m0.is_nan() || m0 <= FLAT || !v0.is_finite() {
         return None;
     }
@@ -93,7 +86,7 @@ pub fn estimate(field: &dyn ScalarField, x: [f64; 3], iso: f64, reach: f64) -> O
         }
     }
     // The gradient of the last evaluation, within a step of the root.
-    let m = norm(g);
+    let m = length(g);
     let normal = if m > FLAT {
         g.map(|c| -c / m)
     } else {
@@ -113,6 +106,6 @@ fn value_at(
     s: f64,
     iso: f64,
 ) -> (f64, f64, [f64; 3]) {
-    let (v, g) = field.value_gradient(along(x, n, s));
-    (v - iso, -(g[0] * n[0] + g[1] * n[1] + g[2] * n[2]), g)
+    let (v, g) = field.value_gradient(sub(x, scale(n, s)));
+    (v - iso, -dot(g, n), g)
 }

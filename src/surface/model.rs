@@ -8,6 +8,7 @@
 //! (LATTICE_NOTES.md measured both); where too few cells surround a cell the fit falls
 //! back to a plane. Models are fitted lazily, once per band cell, and cached.
 
+use crate::geometry::{add_i, dot, length};
 use crate::lattice::{Lattice, LatticeGrid, LatticeLayout, StorageWindow};
 
 use super::band::SurfaceBand;
@@ -52,7 +53,6 @@ impl LocalModel {
             c[7] * d[0] + c[5] * d[1] + c[9] * d[2],
             c[8] * d[0] + c[9] * d[1] + c[6] * d[2],
         ];
-        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
         let g = [c[1], c[2], c[3]];
         [0.5 * dot(d, hd), dot(g, d) + dot(w, hd), self.value(w)]
     }
@@ -71,7 +71,7 @@ impl LocalModel {
     /// The outward unit normal −∇m/|∇m| at w, None where the model is flat.
     pub fn normal(&self, w: [f64; 3]) -> Option<[f64; 3]> {
         let g = self.gradient(w);
-        let m = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+        let m = length(g);
         (m > 1e-9).then(|| g.map(|c| -c / m))
     }
 }
@@ -135,7 +135,7 @@ impl ModelFit {
                 for k in -reach..=reach {
                     let off = [i, j, k];
                     let w = off.map(|c| c as f64 * per_cube);
-                    let r = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+                    let r = length(w);
                     if lattice.kind.contains(off) && r <= MODEL_RADIUS {
                         // Nearer cells count more: they describe the surface at this cell.
                         let weight = (1.0 - (r / MODEL_RADIUS).powi(2)).powi(2) + 0.05;
@@ -222,7 +222,7 @@ impl ModelFit {
             None => {
                 for (r, tap) in raw.iter_mut().zip(&self.taps) {
                     let off = tap.offset;
-                    let q = [p[0] + off[0], p[1] + off[1], p[2] + off[2]];
+                    let q = add_i(p, off);
                     *r = band.coefficient(q).unwrap_or(NOT_BAND);
                 }
             }

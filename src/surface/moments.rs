@@ -18,6 +18,7 @@
 //! ½ + ½·tanh(s/w), w = `edge_width` (1 world unit by default, the width of the synthetic
 //! volumes' edges and about that of a CT edge after resampling).
 
+use crate::geometry::{dot, length};
 use crate::lattice::{Lattice, LatticeGrid, StorageWindow};
 
 use super::estimator::Estimate;
@@ -111,7 +112,7 @@ impl MomentOperator {
                         continue;
                     }
                     let world = off.map(|c| c as f64 * h);
-                    let r = norm(world);
+                    let r = length(world);
                     let w = ((radius + rim / 2.0 - r) / rim).clamp(0.0, 1.0);
                     if w > 0.0 {
                         taps.push(Tap {
@@ -161,7 +162,7 @@ impl MomentOperator {
                 if let Some((l, _)) = self.edge(&m) {
                     sum += l;
                     m0 += m.m0;
-                    m1 += norm(m.m1);
+                    m1 += length(m.m1);
                     count += 1;
                 }
             }
@@ -186,7 +187,7 @@ impl MomentOperator {
     /// The operator's l and the unit normal n (towards the brighter side), or None for a
     /// window with no first moment.
     fn edge(&self, m: &Moments) -> Option<(f64, [f64; 3])> {
-        let m1 = norm(m.m1);
+        let m1 = length(m.m1);
         if m1.is_nan() || m1 <= 1e-12 * m.m0.abs().max(1e-300) {
             return None;
         }
@@ -234,7 +235,7 @@ impl MomentOperator {
     /// 0 → 1 edge of width 1 it is 1.1 world units off, which was a sphere's 14° normal
     /// error). Clamped to three widths either way.
     fn iso_shift(&self, m: &Moments, entry: &TableEntry, iso: f64) -> f64 {
-        let k = norm(m.m1) / entry.m1;
+        let k = length(m.m1) / entry.m1;
         let h = (m.m0 - k * entry.m0) / self.s0;
         let y = 2.0 * (iso - h) / k - 1.0;
         if !y.is_finite() {
@@ -325,7 +326,7 @@ impl MomentOperator {
         match (smooth, step) {
             (Some((a, t)), Some(b)) => {
                 let n: [f64; 3] = [0, 1, 2].map(|i| t * a.normal[i] + (1.0 - t) * b.normal[i]);
-                let len = norm(n);
+                let len = length(n);
                 Some(Estimate {
                     distance: t * a.distance + (1.0 - t) * b.distance,
                     normal: if len > 0.0 {
@@ -362,7 +363,7 @@ impl MomentOperator {
         }
         let share = explained / variance;
         let g = [beta[1], beta[2], beta[3]];
-        let slope = norm(g);
+        let slope = length(g);
         if slope.is_nan() || slope <= 0.0 {
             return None;
         }
@@ -437,14 +438,6 @@ fn moments_of(values: impl Iterator<Item = f64>, bases: &[Basis]) -> Moments {
         m2: [[xx, xy, xz], [0.0, yy, yz], [0.0, 0.0, zz]],
         sq,
     }
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
 }
 
 /// n nearly uniform unit vectors (the Fibonacci lattice on the sphere).

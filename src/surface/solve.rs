@@ -1,3 +1,5 @@
+use crate::geometry::dot_n;
+
 /// Solves A x = b for a symmetric positive definite A by Cholesky factorisation (the
 /// normal equations of a weighted least-squares fit are such a system; half the work of
 /// Gaussian elimination, no pivot search). None when A is not positive definite to working
@@ -15,10 +17,10 @@ pub(crate) fn solve_spd<const N: usize>(a: [[f64; N]; N], b: [f64; N]) -> Option
         let (done, rest) = l.split_at_mut(i);
         let row = &mut rest[0];
         for j in 0..i {
-            let s = a[i][j] - dot(&row[..j], &done[j][..j]);
+            let s = a[i][j] - dot_n(&row[..j], &done[j][..j]);
             row[j] = s * inv[j];
         }
-        let s = a[i][i] - dot(&row[..i], &row[..i]);
+        let s = a[i][i] - dot_n(&row[..i], &row[..i]);
         if s <= 1e-12 * scale {
             return None;
         }
@@ -28,7 +30,7 @@ pub(crate) fn solve_spd<const N: usize>(a: [[f64; N]; N], b: [f64; N]) -> Option
     // L y = b, then Lᵀ x = y.
     let mut y = [0.0f64; N];
     for i in 0..N {
-        y[i] = (b[i] - dot(&l[i][..i], &y[..i])) * inv[i];
+        y[i] = (b[i] - dot_n(&l[i][..i], &y[..i])) * inv[i];
     }
     let mut x = [0.0f64; N];
     for i in (0..N).rev() {
@@ -36,11 +38,6 @@ pub(crate) fn solve_spd<const N: usize>(a: [[f64; N]; N], b: [f64; N]) -> Option
         x[i] = (y[i] - s) * inv[i];
     }
     Some(x)
-}
-
-#[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 #[cfg(test)]

@@ -13,8 +13,8 @@
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use super::ray::{clip_to_box, closing_hit, first_crossing_curved, surface_hit};
-use super::vec3::{at, dot, norm};
 use super::{AnalyticField, Hit};
+use crate::geometry::{at, dot, length};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MarschnerLobb {
@@ -110,7 +110,7 @@ impl AnalyticField for MarschnerLobb {
         }
         // Speed of the ray in u-space per unit t.
         let k = self.scale();
-        let speed = norm([dir[0] * k[0], dir[1] * k[1], dir[2] * k[2]]);
+        let speed = length([dir[0] * k[0], dir[1] * k[1], dir[2] * k[2]]);
         if speed == 0.0 {
             return None;
         }

@@ -25,7 +25,6 @@ mod sampling;
 mod spec;
 mod sphere;
 mod torus;
-mod vec3;
 
 pub use marschner_lobb::MarschnerLobb;
 pub use phantom::{Phantom, PHANTOM_ELLIPSOIDS, PHANTOM_ISO};
@@ -66,7 +65,7 @@ pub trait AnalyticField: Send + Sync + std::fmt::Debug {
     /// Outward unit normal of the iso-surface through (or near) x: −∇v/|∇v| unless the
     /// field knows it exactly. None where the gradient vanishes.
     fn surface_normal(&self, x: [f64; 3]) -> Option<[f64; 3]> {
-        vec3::normalize(vec3::scale(self.gradient(x), -1.0))
+        crate::geometry::normalize(crate::geometry::scale(self.gradient(x), -1.0))
     }
 
     /// Whether x is in the object at `iso`: inside the box and value ≥ iso.

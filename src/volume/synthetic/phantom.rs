@@ -27,8 +27,8 @@
 
 use super::profile::{edge, edge_slope, EDGE_CUTOFF, EDGE_WIDTH};
 use super::ray::{clip_to_box, closing_hit, first_crossing, surface_hit};
-use super::vec3::{at, norm};
 use super::{AnalyticField, Hit};
+use crate::geometry::{at, length};
 
 /// One ellipsoid of the phantom, in the normalised cube [−1, 1]³.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -242,7 +242,7 @@ impl AnalyticField for Phantom {
         if g(seg.t0) >= 0.0 {
             return Some(closing_hit(self, origin, dir, &seg));
         }
-        let len = norm(dir);
+        let len = length(dir);
         if len == 0.0 {
             return None;
         }

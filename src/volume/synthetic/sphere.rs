@@ -4,8 +4,8 @@
 
 use super::profile::{edge, edge_offset, edge_slope};
 use super::ray::{clip_to_box, closing_hit, surface_hit};
-use super::vec3::{dot, norm, normalize, scale, sub};
 use super::{AnalyticField, Hit};
+use crate::geometry::{dot, length, normalize, scale, sub};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sphere {
@@ -16,12 +16,12 @@ pub struct Sphere {
 
 impl AnalyticField for Sphere {
     fn value(&self, x: [f64; 3]) -> f64 {
-        edge(self.radius - norm(sub(x, self.center)))
+        edge(self.radius - length(sub(x, self.center)))
     }
 
     fn gradient(&self, x: [f64; 3]) -> [f64; 3] {
         let d = sub(x, self.center);
-        let r = norm(d);
+        let r = length(d);
         if r == 0.0 {
             return [0.0; 3];
         }
@@ -37,7 +37,7 @@ impl AnalyticField for Sphere {
     }
 
     fn signed_distance(&self, x: [f64; 3]) -> Option<f64> {
-        Some(self.radius - norm(sub(x, self.center)))
+        Some(self.radius - length(sub(x, self.center)))
     }
 
     fn surface_normal(&self, x: [f64; 3]) -> Option<[f64; 3]> {
@@ -57,10 +57,10 @@ impl AnalyticField for Sphere {
         if radius.is_nan() || radius < 0.0 {
             return None;
         }
-        let len = norm(dir);
+        let len = length(dir);
         if len == 0.0 {
             // A ray that does not move: it hits where it stands, or nowhere.
-            let inside = norm(sub(origin, self.center)) <= radius;
+            let inside = length(sub(origin, self.center)) <= radius;
             return inside.then(|| closing_hit(self, origin, dir, &seg));
         }
         // In the unit direction u and arc length τ = t·|dir|: τ² + 2bτ + (|o|² − R²) = 0.

@@ -11,8 +11,8 @@
 use super::poly::quartic_monotone_breaks;
 use super::profile::{edge, edge_offset, edge_slope};
 use super::ray::{bisect, clip_to_box, closing_hit, surface_hit};
-use super::vec3::{at, dot, norm, normalize, scale, sub};
 use super::{AnalyticField, Hit};
+use crate::geometry::{at, dot, length, normalize, scale, sub};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Torus {
@@ -35,7 +35,7 @@ impl Torus {
         }
         let k = 1.0 - self.major_radius / rho;
         let v = [p[0] * k, p[1] * k, p[2]];
-        let d = norm(v);
+        let d = length(v);
         let grad = if d > 0.0 { scale(v, 1.0 / d) } else { [0.0; 3] };
         (d, grad)
     }
@@ -104,7 +104,7 @@ impl AnalyticField for Torus {
         if depth(seg.t0) >= 0.0 {
             return Some(closing_hit(self, origin, dir, &seg));
         }
-        let len = norm(dir);
+        let len = length(dir);
         if len == 0.0 || seg.t1 <= seg.t0 {
             return None;
         }
