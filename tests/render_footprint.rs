@@ -5,7 +5,8 @@
 use latticeray::job::pipeline::{build_surface, lattice_volume};
 use latticeray::job::{load_volume, Scene};
 use latticeray::render::antialias::sample_positions;
-use latticeray::render::{BlockFootprint, Camera, HitFinder};
+use latticeray::render::{BlockFootprint, Camera};
+use latticeray::surface::HitFinder;
 use serde_json::{json, Value};
 
 /// Checks every 2×2 sample ray of the scene against a footprint built for

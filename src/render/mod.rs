@@ -1,12 +1,14 @@
-//! Rendering foundations that do not depend on the surface: the camera, shading,
-//! antialiasing sample patterns and edge detection, and the output files.
+//! Rendering a surface into a frame: the camera and its rays, the frame's tiles and
+//! sample patterns (`raycast`, `antialias`), the occupied blocks' screen footprint,
+//! shading, and the output files. Each ray's hit is the surface's own query
+//! (`surface::HitFinder`); render decides which rays to ask and what to do with the
+//! answers. Depends on `surface` and the layers below it.
 
 pub mod antialias;
 mod atomic;
 pub mod camera;
 mod error;
 mod footprint;
-mod hit;
 mod npy;
 pub mod outputs;
 pub mod raycast;
@@ -17,7 +19,6 @@ pub use atomic::write_atomic;
 pub use camera::{Camera, CameraSpec, Projection, Ray};
 pub use error::RenderError;
 pub use footprint::BlockFootprint;
-pub use hit::{HitFinder, SurfaceHit, TraceResult};
 pub use outputs::Frame;
 pub use shading::{
     shade, shade_shadowed, Background, DirectionalLight, LightSpec, Lights, Material,

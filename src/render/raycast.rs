@@ -7,12 +7,11 @@
 use rayon::prelude::*;
 
 use crate::lattice::Tracer;
-use crate::surface::Surface;
+use crate::surface::{HitFinder, Surface, SurfaceHit, TraceResult};
 
 use super::antialias::{needs_refinement, sample_positions, Antialias, ADAPTIVE_N};
 use super::camera::{Camera, Ray};
 use super::footprint::BlockFootprint;
-use super::hit::{HitFinder, SurfaceHit, TraceResult};
 use super::shading::{shade_shadowed, to_rgb8, Lights, Material};
 use super::{Frame, RenderError};
 

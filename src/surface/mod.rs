@@ -2,7 +2,8 @@
 //! lattice samples, the object surface (the Voronoi faces between object and non-object
 //! cells), and the smooth surface, every cell touching such a face with a signed int8
 //! coefficient: the sub-voxel distance from the cell centre to the boundary, positive
-//! inside. Depends on `lattice` and `volume`.
+//! inside; and where a ray first meets that surface (`HitFinder`), the way a shape owns
+//! its intersection. Depends on `geometry`, `lattice` and `volume`.
 
 mod band;
 mod build;
@@ -11,6 +12,7 @@ mod coefficient;
 mod error;
 mod estimator;
 mod gradient;
+mod hit;
 mod model;
 mod moments;
 mod occupancy;
@@ -23,6 +25,7 @@ pub use classify::Classification;
 pub use coefficient::{dequantize, quantize, COEFF_PER_CUBE_SIDE};
 pub use error::SurfaceError;
 pub use estimator::{Estimator, EstimatorSource};
+pub use hit::{HitFinder, SurfaceHit, TraceResult};
 pub use model::{LocalModel, MODEL_RADIUS};
 pub use moments::MomentOperator;
 pub use occupancy::Occupancy;

@@ -8,11 +8,11 @@
 //! goes on. So the hit point and the normal come from the coefficients, and neither the
 //! image nor the buffers show the facets of the Voronoi cells.
 
+use super::{LocalModel, Surface};
 use crate::geometry::{at, dot, scale, sub};
 use crate::lattice::{
     clip_ray_to_box_inverse, nearest, CellWalk, DiscreteLine, LatticeError, TracePoint, Tracer,
 };
-use crate::surface::{LocalModel, Surface};
 
 /// How far (cube sides) from a visited cell's centre its model's root is looked for: the
 /// 2.1 a the model was fitted over and a little past it. Such a root only names the cell to
