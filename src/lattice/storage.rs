@@ -170,12 +170,6 @@ impl LatticeLayout {
             })
             .collect()
     }
-
-    /// Storage index of the face neighbour p + n of the point at `index`, if it is held.
-    pub fn neighbour_index(&self, p: [i64; 3], face: usize) -> Option<usize> {
-        let n = self.kind.faces()[face];
-        self.index(add_i(p, n))
-    }
 }
 
 /// Fixed lattice offsets (taps) around a centre, as storage offsets: where the centre's
@@ -274,10 +268,6 @@ impl<T> LatticeGrid<T> {
 
     pub fn data(&self) -> &[T] {
         &self.data
-    }
-
-    pub fn data_mut(&mut self) -> &mut [T] {
-        &mut self.data
     }
 
     pub fn into_data(self) -> Vec<T> {

@@ -35,16 +35,6 @@ impl Default for Antialias {
     }
 }
 
-impl Antialias {
-    /// Samples per side in a pixel that is supersampled.
-    pub fn grid_size(self) -> u32 {
-        match self {
-            Antialias::Grid(n) => n,
-            Antialias::Adaptive => ADAPTIVE_N,
-        }
-    }
-}
-
 impl fmt::Display for Antialias {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {

@@ -204,10 +204,6 @@ impl SurfaceBand {
         &self.coeffs
     }
 
-    pub fn coefficients_mut(&mut self) -> &mut [i8] {
-        &mut self.coeffs
-    }
-
     /// Every band cell's lattice point, in slot order.
     pub fn points(&self) -> impl Iterator<Item = [i64; 3]> + '_ {
         self.keys.iter().map(|&k| unpack(k))

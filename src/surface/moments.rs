@@ -141,10 +141,6 @@ impl MomentOperator {
         op
     }
 
-    pub fn tap_count(&self) -> usize {
-        self.taps.len()
-    }
-
     /// The operator's l for each true l of planar edges of the given width, averaged over
     /// 64 directions spread over the sphere.
     fn bias_table(&self, edge_width: f64) -> Vec<TableEntry> {
