@@ -107,11 +107,9 @@ impl LatticeLayout {
     }
 
     /// Storage index of lattice point `p`, or None when p is outside the box (or not a
-    /// point of this lattice). O(1): a parity test, shifts and one multiply-add per axis.
-    /// Precomputed strides and offsets with no bounds-checked coset access: the version
-    /// through `cosets` took 60 instructions a call (it ran on every tracer step before the
-    /// tracers had their own grid, now `surface::TraceCells`; fits and builds still call it
-    /// per cell).
+    /// point of this lattice). O(1): a parity test, shifts and one multiply-add per axis,
+    /// from precomputed strides and offsets with no bounds-checked coset access, because
+    /// fits and builds call it per cell.
     #[inline(always)]
     pub fn index(&self, p: [i64; 3]) -> Option<usize> {
         // Offsets from lo as unsigned: a point below lo wraps to a huge offset, so the box

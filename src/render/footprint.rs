@@ -1,11 +1,10 @@
 //! The screen footprint of the occupied blocks, for the camera's own rays. Every occupied
 //! block a camera ray passes through is entered through a boundary block of the occupancy
-//! grid (`Occupancy::boundary_blocks`), so projecting those blocks into the image gives, per
+//! grid (`Occupancy::boundary_cells`), so projecting those blocks into the image gives, per
 //! bin of BIN×BIN pixels, the interval of ray parameter outside which no camera ray through
 //! the bin meets an occupied block. A ray whose bin no block covers is background without
-//! being traced; the others are traced only over their bin's interval. Built once a frame:
-//! on the paper's case 43 % of the rays miss the box, and most of the rest used to cross
-//! dozens of empty blocks one at a time.
+//! being traced; the others are traced only over their bin's interval. Built once a frame,
+//! because many rays miss the box or would cross dozens of empty blocks one at a time.
 
 use rayon::prelude::*;
 
@@ -20,9 +19,8 @@ const BIN: u32 = 4;
 /// Camera rays per boundary block below which the footprint projects groups of blocks
 /// (`Occupancy::boundary_cells`): a group's box costs one projection instead of up to
 /// eight, but its bounds are a block looser, so each ray crosses more empty blocks and
-/// traces further. Measured with callgrind, grouped against not: Marschner–Lobb BCC 256²
-/// (3.3 rays per block) −6 %, 512² (13) −2 %, the paper's case (24, with 2×2
-/// antialiasing) +8 %.
+/// traces further. Grouping pays where few rays share a block and costs where many do;
+/// 16 lies between the two.
 const GROUP_BELOW_RAYS_PER_BLOCK: usize = 16;
 
 /// How far past the last block a ray is still traced, cube sides: the paper's line visits

@@ -1,8 +1,10 @@
-//! Ray casting a frame: per pixel the centre ray (its depth and normal go to the buffers)
-//! and, with antialiasing, N×N stratified sub-pixel rays averaged into the colour, or, in
-//! `adaptive` mode, a first pass of centre rays and ADAPTIVE_N² rays only where
-//! neighbouring pixels differ. Rows are rendered in parallel and written in order, so the
-//! output does not depend on the number of threads.
+//! Ray casting a frame in square tiles: per pixel the centre ray, or with antialiasing
+//! N×N stratified sub-pixel rays averaged into the colour (and the centre ray as well
+//! where the depth and normal buffers need it), or, in `adaptive` mode, a first pass of
+//! centre rays and ADAPTIVE_N² rays only where neighbouring pixels differ. Each ray's hit
+//! is the surface's query (`surface::HitFinder`), traced only over the span the blocks'
+//! footprint leaves it. Batches of tiles are rendered in parallel and written into the
+//! frame in order, so the output does not depend on the number of threads.
 
 use rayon::prelude::*;
 
@@ -58,8 +60,7 @@ pub struct RenderStats {
 pub type Progress<'a> = &'a (dyn Fn(f64) -> bool + Sync);
 
 /// What one tile's rays cost. Counted per tile and summed afterwards: shared atomic
-/// counters bounced their cache line between the cores on every ray (a fifth of the
-/// frame's time in `perf`).
+/// counters would bounce their cache line between the cores on every ray.
 #[derive(Default, Clone, Copy)]
 struct Tally {
     rays: u64,
@@ -266,9 +267,8 @@ impl Caster<'_> {
                 } else {
                     let (x, y) = (f64::from(i) + 0.5, f64::from(j) + 0.5);
                     let (c, hit) = self.sample(x, y, &mut out.tally)?;
-                    // Kept only for the buffers and the adaptive pass: unasked, 20 bytes a
-                    // pixel written by the workers and read back here were 17 % of a
-                    // Marschner–Lobb frame's cache misses (callgrind's cache simulation).
+                    // Kept only for the buffers and the adaptive pass: unasked, the 20
+                    // bytes a pixel would only be written, read back and dropped.
                     if keep_centre {
                         out.centre
                             .push(hit.map(|h| (h.t as f32, h.normal.map(|c| c as f32))));
@@ -333,10 +333,8 @@ pub fn render(
     // Square tiles rather than rows: neighbouring rays touch the same band cells and
     // models, so a tile's rays find them in cache. A batch of whole strips of tiles at a
     // time is rendered in parallel and written into the frame, so nothing but the frame
-    // grows with the image (per-pixel hit records for the whole frame took 9.5 GB at
-    // 8192²). A batch holds at least BATCH_TILES tiles: with one strip a batch, the
-    // threads waited for each other 16 times a 256² frame (1 thread took 1.75× as long
-    // as 2, not 2×).
+    // grows with the image. A batch holds at least BATCH_TILES tiles, so that the threads
+    // seldom wait for each other at the end of a batch.
     let strips_per_batch = BATCH_TILES.div_ceil(tiles_x).max(1);
     for ty0 in (0..tiles_y).step_by(strips_per_batch as usize) {
         let ty1 = (ty0 + strips_per_batch).min(tiles_y);

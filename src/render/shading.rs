@@ -107,8 +107,8 @@ impl Iterator for LightIter<'_> {
     }
 }
 
-/// x^e for the specular lobe: by squarings for the usual whole exponents (`powf` was 2 %
-/// of a frame's instructions), else `powf`.
+/// x^e for the specular lobe: by squarings for the usual whole exponents, which are much
+/// cheaper than `powf`, else `powf`.
 fn blinn_power(x: f64, e: f64) -> f64 {
     if e.fract() == 0.0 && e <= 256.0 {
         x.powi(e as i32)

@@ -6,13 +6,13 @@
 //! brick) names each brick holding band cells, and such a brick has a slot table with one
 //! u32 per lattice point in it (64 per coset: CC 64, BCC 128, FCC 256). A look-up is two
 //! loads, and cells are numbered brick by brick, so the rays of one tile, which meet the
-//! same few bricks, find their cells, coefficients and models close together. A hash of
-//! the packed points did the same in O(1) too, but its probes missed the cache on every
-//! step (a third of the frame's time in `perf`).
+//! same few bricks, find their cells, coefficients and models close together. Bricks
+//! rather than a hash of the packed points: a hash scatters neighbouring cells, so its
+//! probes would miss the cache on every step.
 //!
 //! Memory per band cell: 8 bytes of key and 1 of coefficient, plus the slot tables of the
-//! bricks it shares with its neighbours (`SurfaceBand::bytes` counts it: 32 bytes a cell in
-//! all on the paper's case, `cargo bench --bench surface`, against about 23 for the hash).
+//! bricks it shares with its neighbours (`SurfaceBand::bytes` counts it, and
+//! `cargo bench --bench surface` reports it).
 
 use crate::lattice::LatticeKind;
 
@@ -167,8 +167,9 @@ impl SurfaceBand {
         self.keys.is_empty()
     }
 
-    /// The slot of lattice point p, if it is a band cell. Inlined into its callers: a
-    /// call's register saves were a fifth of its cost in the model fits.
+    /// The slot of lattice point p, if it is a band cell. Inlined into its callers: the
+    /// model fits call it per neighbour, where a call's register saves would cost a good
+    /// part of the look-up.
     #[inline(always)]
     pub fn slot(&self, p: [i64; 3]) -> Option<usize> {
         let (brick, local) = self.place(p)?;

@@ -99,7 +99,7 @@ impl Surface {
         let inradius = inradius(&lattice);
         // Paper, section 4: a displacement below the voxel size changes only the
         // coefficients. Below the cell's inradius the moved zero crossing stays inside the
-        // band's cells, so the renderer, which refines around class changes from the band
+        // band's cells, so the hit search, which solves around class changes from the band
         // coefficients, still finds it; a larger offset reclassifies.
         let keeps_classes = offset.abs() < inradius;
         let surface = if offset == 0.0 || keeps_classes {

@@ -1,3 +1,5 @@
+//! Which estimator gives each band cell its signed distance, and what it reads.
+
 use serde::{Deserialize, Serialize};
 
 use crate::volume::ScalarField;
@@ -10,7 +12,8 @@ use super::moments::MomentOperator;
 pub enum Estimator {
     /// The paper's method: a moment-based edge operator over a ball of lattice samples.
     Moments,
-    /// (value − iso)/|∇value| of the continuous field, refined by one Newton step.
+    /// The distance along the gradient line of the continuous field: (value − iso)/|∇value|
+    /// refined by Newton steps safeguarded by bisection (`gradient::estimate`).
     #[default]
     Gradient,
 }

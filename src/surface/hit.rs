@@ -1,12 +1,13 @@
-//! Where a ray meets the smooth surface. The chosen tracer (the paper's line, or the exact
-//! cell walk) follows the ray through the lattice, clipped to the object's bounding box;
-//! at each step from a non-object cell into an object cell the local models of the band
-//! cells around the class change (`surface::LocalModel`, quadratics through the
-//! coefficients) are solved along the ray in closed form. A root is accepted only where
-//! it lies in the cell whose model gave it and the model rises into the object there; a
-//! class change without such a root (a ray grazing a cell corner) is no hit, and the trace
-//! goes on. So the hit point and the normal come from the coefficients, and neither the
-//! image nor the buffers show the facets of the Voronoi cells.
+//! Where a ray first meets the smooth surface: the surface's own intersection query. The
+//! chosen tracer (the paper's line, or the exact cell walk) follows the ray through the
+//! lattice from the first occupied block of the band's bounding box; at each step from a
+//! non-object cell into an object cell, and at each band cell, the local models of the
+//! band cells there (`LocalModel`, quadratics through the coefficients) are solved along
+//! the ray in closed form. A root is accepted only where it lies in the cell whose model
+//! gave it and the model rises into the object there; a class change without such a root
+//! (a ray grazing a cell corner) is no hit, and the trace goes on. So the hit point and
+//! the normal come from the coefficients, and neither the image nor the buffers show the
+//! facets of the Voronoi cells.
 
 use super::{LocalModel, Surface};
 use crate::geometry::{at, dot, scale, sub};
@@ -14,14 +15,11 @@ use crate::lattice::{
     clip_ray_to_box_inverse, nearest, CellWalk, DiscreteLine, LatticeError, TracePoint, Tracer,
 };
 
-/// How far (cube sides) from a visited cell's centre its model's root is looked for: the
-/// 2.1 a the model was fitted over and a little past it. Such a root only names the cell to
-/// ask; that cell's own model decides. Measured with callgrind against 1.6 (inside the
-/// fit): a band cell a ray meets before the surface is in reach no longer costs a solve
-/// for nothing (Marschner–Lobb 131 → 124 M instructions a frame, the paper's case 347 →
-/// 338 M); the figures of `render_accuracy` stay within 1 % of theirs, the torus's CC
-/// silhouette mismatch goes from 0.17 % to 0.13 %. At 5 a Marschner–Lobb gains no more and
-/// the paper's case 2 % more, for a longer leap past cells the line has not visited.
+/// How far (cube sides) from a visited cell's centre its model's root is looked for: a
+/// little past the 2.1 the model was fitted over, so the first band cell a ray meets
+/// already reaches the root instead of costing a solve for nothing, and not so far that
+/// the search leaps past cells the line has not visited. Such a root only names the cell
+/// to ask; that cell's own model decides.
 const SEARCH_RADIUS: f64 = 2.5;
 
 /// A ray's first hit: distance along the unit direction, world point, outward normal.
@@ -43,7 +41,8 @@ pub struct TraceResult {
     pub missed_box: bool,
 }
 
-/// Everything a ray needs of the scene, prepared once per frame.
+/// The surface's ray query for one frame: the surface, the tracer, and what every ray
+/// shares, prepared once.
 pub struct HitFinder<'a> {
     surface: &'a Surface,
     tracer: Tracer,
@@ -148,7 +147,7 @@ impl<'a> HitFinder<'a> {
         };
         let eye_inside = start <= t0;
         let (hit, steps) = match self.tracer {
-            // The trace by reference: moved by value, it was copied once per ray.
+            // The trace by reference: moving it by value would copy it once per ray.
             Tracer::Line => {
                 let mut line = DiscreteLine::new(kind, o, d, start, t1)?;
                 self.scan(&mut line, origin, dir, eye_inside)
@@ -206,8 +205,7 @@ impl<'a> HitFinder<'a> {
             let cell = s.trace_cell(tp.point);
             // At a class change, and in the band cells just inside it, look for the root.
             // Also in non-object band cells: the paper's line can pass a grazing surface
-            // without ever stepping into an object cell (measured on the torus at 256²:
-            // silhouette mismatch 0.89 % → 0.03 %).
+            // without ever stepping into an object cell, which would tear the silhouette.
             if (cell.is_object() && !prev_cell.is_object()) || cell.is_band() {
                 // Only a band cell has a model to ask.
                 let other = prev_cell

@@ -43,7 +43,7 @@ impl LocalModel {
     }
 
     /// m(w + s·d) = A·s² + B·s + C as [A, B, C]: the model along a line, with the
-    /// coefficients widened once (three evaluations cost twice as much in a frame).
+    /// coefficients widened once, not once per evaluation as three `value` calls would.
     #[inline]
     pub fn along(&self, w: [f64; 3], d: [f64; 3]) -> [f64; 3] {
         let c = self.coeffs.map(|v| v as f64);
@@ -85,7 +85,7 @@ pub struct ModelFit {
     full: [f64; PACKED],
     /// Every sample's coefficient, NOT_BAND where it is not a band cell: a fit whose
     /// neighbourhood lies inside the box reads its taps from here at fixed storage offsets
-    /// (`StorageWindow`). The band's own look-up took 4 k of a fit's 13.5 k instructions.
+    /// (`StorageWindow`), one addition a tap instead of the band's own look-up.
     coefficients: LatticeGrid<i8>,
     window: StorageWindow,
 }
@@ -166,8 +166,8 @@ impl ModelFit {
         }
         // The samples' box widened by the fit's reach and the band's overhang (band cells
         // just outside the box close objects that touch it): every fit then reads the dense
-        // grid, the box border's too (on Marschner–Lobb, whose object fills the box, half
-        // the fits are there).
+        // grid, the box border's too, where an object that fills the box has many of its
+        // fits.
         let reach = taps
             .iter()
             .flat_map(|t| t.offset)

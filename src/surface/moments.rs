@@ -27,9 +27,8 @@ use super::solve::solve_spd;
 /// Between these shares of the window's variance explained by a quadratic, the estimate
 /// passes from the step edge to the quadratic's iso crossing (see `MomentOperator::choose`):
 /// a centred step gives about 0.7, a planar tanh edge as wide as the window up to 0.999
-/// (where the step model with its bias table, built from such edges, is better: starting
-/// the blend at 0.995 doubled CC's worst normal error on planes), a ramp or a distance
-/// field all but 1.
+/// (where the step model with its bias table, built from such edges, is better, so the
+/// blend starts above it), a ramp or a distance field all but 1.
 const SMOOTH_FROM: f64 = 0.9999;
 const SMOOTH_TO: f64 = 0.99999;
 
@@ -228,8 +227,8 @@ impl MomentOperator {
     /// Where, along n from the edge's centre (world units), an edge of the table's width
     /// with the levels the moments imply crosses iso: the table locates the edge's middle,
     /// which is the iso surface only for iso halfway between the levels (at iso 0.1 on a
-    /// 0 → 1 edge of width 1 it is 1.1 world units off, which was a sphere's 14° normal
-    /// error). Clamped to three widths either way.
+    /// 0 → 1 edge of width 1 the middle lies 1.1 world units off it). Clamped to three
+    /// widths either way.
     fn iso_shift(&self, m: &Moments, entry: &TableEntry, iso: f64) -> f64 {
         let k = length(m.m1) / entry.m1;
         let h = (m.m0 - k * entry.m0) / self.s0;
@@ -296,7 +295,7 @@ impl MomentOperator {
     /// the iso crossing of the window's least-squares quadratic. A step model puts the
     /// edge of any linear ramp at the window's centre whatever the iso value (its l is 0):
     /// on distance fields, and on edges much wider than the window (finely resampled CT),
-    /// it found no surface at all.
+    /// it alone would find no surface at all.
     fn choose(&self, m: &Moments, iso: f64, shift_to_iso: bool) -> Option<Estimate> {
         let step = self.edge(m).and_then(|(l, n)| {
             let entry = self.corrected(l)?;

@@ -3,13 +3,12 @@
 //! blocks in front of the surface one block per step (a cell walk over the blocks), and the
 //! lattice tracer starts at the first occupied block: no surface can be met before it.
 //! Gaps between occupied blocks are traced through: restarting the tracer after each gap
-//! costs more than the few lattice steps it would save (measured on Marschner–Lobb).
+//! costs more than the few lattice steps it would save.
 
 use super::band::{unpack, SurfaceBand};
 
-/// Side of a block, in cube sides. Measured with callgrind: 2 takes 6 % fewer instructions
-/// than 4 on Marschner–Lobb (BCC 256²) and 12 % fewer on the paper's case (a thinner
-/// occupied shell to trace through); 1 was slower again in wall time.
+/// Side of a block, in cube sides: 2 leaves a thinner occupied shell to trace through than
+/// 4, while blocks of 1 would make the block walk itself the larger cost.
 const BLOCK_CUBES: i64 = 2;
 
 /// Side of a group of boundary blocks (see `boundary_cells`), in blocks.
@@ -32,11 +31,11 @@ pub struct Occupancy {
 
 impl Occupancy {
     /// The grid over the band's bounding box, one unit wider each side, for a lattice of
-    /// `stride` lattice units per cube side. Integer arithmetic: the float version took
-    /// 100 M instructions of the first Marschner–Lobb frame (BCC 256²), this one 45 M. Serial on
-    /// purpose: it runs inside `Surface::occupancy`'s once-lock, and a rayon join in there
-    /// deadlocked two jobs sharing a surface (a worker stole the other job's task, which
-    /// then waited on the lock its own thread held).
+    /// `stride` lattice units per cube side. Integer arithmetic: it marks blocks for every
+    /// band cell, and integer block indices cost less than float ones. Serial on purpose:
+    /// it runs inside `Surface::occupancy`'s once-lock, and a rayon join in there can
+    /// deadlock two jobs sharing a surface (a worker steals the other job's task, which
+    /// then waits on the lock its own thread holds).
     pub fn new(band: &SurfaceBand, stride: i64) -> Self {
         let keys = band.keys();
         let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
@@ -65,8 +64,8 @@ impl Occupancy {
             let (j0, j1) = (cell(p[1] - stride, 1), cell(p[1] + stride, 1));
             let (k0, k1) = (cell(p[2] - stride, 2), cell(p[2] + stride, 2));
             // p ± stride spans one block side, so it meets one or two blocks per axis:
-            // the corners of that range cover it (a loop became a memset call a row, a
-            // quarter of the build).
+            // the corners of that range cover it, where a loop over the range would
+            // compile to a memset call a row.
             for k in [k0, k1] {
                 for j in [j0, j1] {
                     let row = (k * dims[1] + j) * dims[0];
@@ -120,11 +119,11 @@ impl Occupancy {
     }
 
     /// Where the ray o + t·d (lattice units, `inv` = 1/d per axis, shared with the caller's
-    /// clip) enters the first occupied block within
-    /// [t0, t1], and how many empty blocks it crossed before; None when every block it
-    /// crosses is empty. [t0, t1] must lie within the ray's clip to `bounds()` (the caller
-    /// has clipped it already: clipping again cost every traced ray a second slab test);
-    /// a point rounding just outside falls in the nearest block.
+    /// clip) enters the first occupied block within [t0, t1], and how many empty blocks it
+    /// crosses before; None when every block it crosses is empty. [t0, t1] must lie within
+    /// the ray's clip to `bounds()` (the caller has clipped it already, and clipping again
+    /// would cost every traced ray a second slab test); a point rounding just outside
+    /// falls in the nearest block.
     pub fn first_occupied(
         &self,
         o: [f64; 3],

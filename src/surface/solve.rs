@@ -1,3 +1,5 @@
+//! The small dense solve behind the least-squares fits.
+
 use crate::geometry::dot_n;
 
 /// Solves A x = b for a symmetric positive definite A by Cholesky factorisation (the
@@ -12,7 +14,7 @@ pub(crate) fn solve_spd<const N: usize>(a: [[f64; N]; N], b: [f64; N]) -> Option
     // 1 / l[j][j]: one division per row instead of one per entry.
     let mut inv = [0.0f64; N];
     // Row slices and zipped dot products rather than indexed inner loops: no bounds checks
-    // and no range iterators in the inner loop (a third of a 10×10 solve's instructions).
+    // and no range iterators in the inner loop, where the solve spends its time.
     for i in 0..N {
         let (done, rest) = l.split_at_mut(i);
         let row = &mut rest[0];

@@ -3,13 +3,11 @@
 //! (x, y >> sy, z >> sz), its other coordinates' parities following from x's (BCC: all
 //! three share one parity, sy = sz = 1) or from x + y (FCC: the sum is even, sz = 1). A
 //! tracer step's look-up is then a subtraction, a shift and a compare per axis, two
-//! multiply-adds and one load; the lattice's coset storage also needs a parity test, a
-//! coset table and a multiply per coset, 40 of a step's 93 instructions on the paper's case
-//! (callgrind). The slot is here because a model's look-up through the band's bricks is
-//! two dependent loads, and `perf` put 16 % of the model solves' time on the second (a
-//! cache miss on Marschner–Lobb, whose 300 k band cells span 24 MB of band and models):
-//! the step's own load already brings it. Memory: four bytes per sample, over the box
-//! widened to hold the band cells just outside the volume.
+//! multiply-adds and one load, where the lattice's coset storage would also need a parity
+//! test, a coset table and a multiply per coset. The slot is here because a model's
+//! look-up through the band's bricks is two dependent loads, the second often a cache miss
+//! on a large band: the step's own load already brings it. Memory: four bytes per sample,
+//! over the box widened to hold the band cells just outside the volume.
 
 use crate::lattice::{LatticeKind, LatticeLayout};
 
