@@ -34,6 +34,14 @@ impl VolumeInput {
         }
     }
 
+    /// The analytic volume, when the input is synthetic.
+    pub fn synthetic(&self) -> Option<&SyntheticSpec> {
+        match self {
+            VolumeInput::Synthetic(s) => Some(s),
+            _ => None,
+        }
+    }
+
     /// Samples in the input.
     pub fn samples(&self) -> usize {
         match self {

@@ -1,6 +1,8 @@
-//! Render jobs: the scene a job renders, its input volume, the pipeline that runs it and
-//! the stats it reports. The command line and the server both go through here.
+//! Render jobs: the scene a job renders, its input volume, its stages, the driver that
+//! runs them and the stats it reports. The command line and the server both run jobs
+//! through the driver.
 
+pub mod driver;
 mod error;
 pub mod input;
 pub mod pipeline;
@@ -8,7 +10,7 @@ pub mod scene;
 pub mod stats;
 pub mod truth;
 
+pub use driver::{run, JobOutput, Progress};
 pub use error::JobError;
 pub use input::{load_volume, VolumeInput};
-pub use pipeline::{run, JobOutput};
 pub use scene::Scene;

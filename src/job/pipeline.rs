@@ -1,35 +1,25 @@
-//! One render job, start to end: the volume onto the lattice (sampled directly for
-//! synthetic volumes, resampled with the cubic B-spline for cubic ones, taken as it is
-//! when it already is on that lattice), the smooth surface, the frame, and the stats.
-//! The command line and the server both run jobs through `run`.
+//! The stages of a render job, each as a function: the volume onto the lattice (sampled
+//! directly for synthetic volumes, resampled with the cubic B-spline for cubic ones, taken
+//! as it is when it already is on that lattice), the smooth surface, and the frame with
+//! its stats. `driver` runs them in order.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use crate::lattice::Tracer;
 use crate::render::raycast::{render, RenderOptions};
-use crate::render::{Camera, Frame, Lights};
+use crate::render::{Camera, Lights};
 use crate::surface::{Estimator, EstimatorSource, MomentOperator, Surface, SurfaceParams};
 use crate::volume::bspline::BSpline;
 use crate::volume::resample::resample;
 use crate::volume::synthetic::{sample_on_lattice, SyntheticSpec};
 use crate::volume::{AnalyticScalarField, LatticeVolume};
 
+use super::driver::{JobOutput, Progress};
 use super::input::VolumeInput;
-use super::scene::{OutputKind, Scene};
+use super::scene::{estimator_name, tracer_name, OutputKind, Scene};
 use super::stats::{JobStats, LatticeStats, StepsPerRay, Timings};
 use super::truth::frame_errors;
 use super::JobError;
-
-/// A finished job: the frame (with the buffers the scene asked for) and its stats.
-#[derive(Debug, Clone)]
-pub struct JobOutput {
-    pub frame: Frame,
-    pub stats: JobStats,
-}
-
-/// Where the job reports its progress (0..1); answering false cancels it.
-pub type Progress<'a> = &'a (dyn Fn(f64) -> bool + Sync);
 
 fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
@@ -109,56 +99,13 @@ pub fn build_surface(
     Ok(surface)
 }
 
-/// Runs a scene on its input volume.
-pub fn run(
-    scene: &Scene,
-    input: &VolumeInput,
-    progress: Progress<'_>,
-) -> Result<JobOutput, JobError> {
-    let start = Instant::now();
-    let mut timings = Timings::default();
-    let mut skipped = BTreeMap::new();
-    let check = |f: f64| {
-        if progress(f) {
-            Ok(())
-        } else {
-            Err(JobError::Cancelled)
-        }
-    };
-
-    let t = Instant::now();
-    let (volume, skip) = lattice_volume(input, scene)?;
-    timings.resample = ms(t);
-    if let Some(reason) = skip {
-        skipped.insert("resample".into(), reason);
-    }
-    check(0.2)?;
-
-    let t = Instant::now();
-    let surface = build_surface(input, &volume, scene, &mut skipped)?;
-    timings.surface = ms(t);
-    check(0.4)?;
-
-    let synthetic = match input {
-        VolumeInput::Synthetic(spec) => Some(spec),
-        _ => None,
-    };
-    let prepared = Prepared {
-        synthetic,
-        samples: volume.grid.layout().len(),
-        surface: &surface,
-        timings,
-        skipped,
-        cached: Vec::new(),
-    };
-    render_prepared(scene, prepared, start, progress)
-}
-
-/// What the stages before rendering produced, computed now or taken from a cache (the
-/// server keeps lattice volumes and surfaces by content key), for `render_prepared`.
-pub struct Prepared<'a> {
+/// What the stages before rendering produced, computed now or taken from a cache, for
+/// `render_prepared`.
+pub(super) struct Prepared<'a> {
     /// The analytic volume, when the input is synthetic (for the errors against it).
     pub synthetic: Option<&'a SyntheticSpec>,
+    /// The iso-value the surface was built at.
+    pub iso: f64,
     /// Samples of the lattice volume the surface was built on.
     pub samples: usize,
     pub surface: &'a Surface,
@@ -190,7 +137,7 @@ pub fn render_options<'a>(
 
 /// The render stage and the stats of a job whose surface is ready; `start` is when the
 /// job started (for `timings_ms.total`). Progress runs from 0.4 to 1.
-pub fn render_prepared(
+pub(super) fn render_prepared(
     scene: &Scene,
     prepared: Prepared<'_>,
     start: Instant,
@@ -198,6 +145,7 @@ pub fn render_prepared(
 ) -> Result<JobOutput, JobError> {
     let Prepared {
         synthetic: synthetic_spec,
+        iso,
         samples,
         surface,
         mut timings,
@@ -229,7 +177,7 @@ pub fn render_prepared(
         Some(spec) if scene.surface.offset == 0.0 => {
             let t = Instant::now();
             let field = spec.field();
-            let e = frame_errors(&frame, &camera, field.as_ref(), scene.iso);
+            let e = frame_errors(&frame, &camera, field.as_ref(), iso);
             timings.errors = ms(t);
             e
         }
@@ -292,14 +240,8 @@ pub fn render_prepared(
             density: scene.lattice.density,
             spacing: surface.lattice().spacing(),
         },
-        estimator: match scene.surface.estimator {
-            Estimator::Moments => "moments".into(),
-            Estimator::Gradient => "gradient".into(),
-        },
-        tracer: match scene.tracer {
-            Tracer::Line => "line".into(),
-            Tracer::Walk => "walk".into(),
-        },
+        estimator: estimator_name(scene.surface.estimator).into(),
+        tracer: tracer_name(scene.tracer).into(),
         fallback_cells: surface.fallback_cells,
         surface_bytes: band_bytes + class_bytes,
         errors,

@@ -86,6 +86,22 @@ fn default_iso() -> f64 {
     0.5
 }
 
+/// An estimator's name in a scene and in stats.json.
+pub fn estimator_name(e: Estimator) -> &'static str {
+    match e {
+        Estimator::Moments => "moments",
+        Estimator::Gradient => "gradient",
+    }
+}
+
+/// A tracer's name in a scene and in stats.json.
+pub fn tracer_name(t: Tracer) -> &'static str {
+    match t {
+        Tracer::Line => "line",
+        Tracer::Walk => "walk",
+    }
+}
+
 fn default_outputs() -> Vec<OutputKind> {
     vec![OutputKind::Color]
 }

@@ -1,28 +1,26 @@
-//! One job's pipeline with the stage cache: the input volume, its lattice volume and its
-//! surface are looked up by content key before they are computed, so a job on a volume
-//! already seen goes straight to rendering. Stages run through `job::pipeline`; nothing
-//! here re-implements them.
+//! The service's side of a job: where its volume comes from (a stored record, its samples
+//! from the blob store, or a synthetic description), and the stage cache behind
+//! `job::driver`'s hook, so the input volume, its lattice volume and its surface are
+//! looked up by content key before they are computed and a job on a volume already seen
+//! goes straight to rendering. The stage sequence is the driver's; nothing here repeats it.
 //!
-//! This runs on a dispatcher thread; only the stages' work goes into the rayon pool. A job
-//! waiting for another to finish computing a shared stage waits here, never on a pool
-//! thread: a pool thread blocked on that lock could be the one the other job's work was
-//! stolen onto (rayon runs queued jobs while it waits), and both would wait forever.
+//! This runs on a dispatcher thread; only the stages' work goes into the rayon pool
+//! (`install`). A job waiting for another to finish computing a shared stage waits in
+//! `stage` or `load`, on the dispatcher thread, never on a pool thread: a pool thread
+//! blocked on that lock could be the one the other job's work was stolen onto (rayon runs
+//! queued jobs while it waits), and both would wait forever.
 
-use std::cell::Cell;
-use std::collections::BTreeMap;
-use std::sync::OnceLock;
-use std::time::Instant;
+use std::sync::Arc;
 
 use sha2::{Digest, Sha256};
 use thiserror::Error;
 
-use crate::job::pipeline::{build_surface, lattice_volume, render_prepared, Prepared, Progress};
+use crate::job::driver::{run_stages, CacheHook, Loaded, Origin, Stage, StageValue};
 use crate::job::scene::VolumeSpec;
-use crate::job::{JobError, JobOutput, Scene, VolumeInput};
-use crate::surface::{Estimator, Surface};
+use crate::job::{JobError, JobOutput, Progress, Scene, VolumeInput};
 use crate::volume::ingest::{read_raw, DType, Endian, RawSpec};
 use crate::volume::synthetic::SyntheticSpec;
-use crate::volume::{CubicVolume, LatticeVolume};
+use crate::volume::CubicVolume;
 
 use super::error::StoreError;
 use super::ids;
@@ -41,19 +39,7 @@ pub enum RunError {
     Scene(String),
 }
 
-/// A lattice volume and why resampling was skipped, if it was.
-struct LatticeEntry {
-    volume: LatticeVolume,
-    skipped: Option<String>,
-}
-
-/// A surface and what building it skipped.
-struct SurfaceEntry {
-    surface: Surface,
-    skipped: BTreeMap<String, String>,
-}
-
-/// Where a job's volume comes from, and the key its stages are cached under.
+/// Where a job's volume comes from.
 enum Source {
     Synthetic(SyntheticSpec),
     Samples(VolumeRecord),
@@ -107,8 +93,59 @@ fn load_samples(state: &AppState, record: &VolumeRecord) -> Result<CubicVolume, 
     Ok(read_raw(reader, &spec).map_err(JobError::from)?)
 }
 
-fn ms(t: Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1e3
+/// A job's stages against the service's stage cache: values are kept under the content
+/// key of the job's volume and what else the stage depends on.
+struct CachedStages<'a> {
+    state: &'a AppState,
+    pool: &'a rayon::ThreadPool,
+    volume_key: String,
+    source: Source,
+}
+
+impl CacheHook for CachedStages<'_> {
+    type Error = RunError;
+
+    fn synthetic(&self) -> Option<&SyntheticSpec> {
+        match &self.source {
+            Source::Synthetic(spec) => Some(spec),
+            Source::Samples(_) => None,
+        }
+    }
+
+    fn load(&self) -> Result<Loaded, RunError> {
+        let record = match &self.source {
+            Source::Synthetic(spec) => {
+                return Ok(Loaded {
+                    input: VolumeInput::Synthetic(*spec),
+                    origin: Origin::Given,
+                })
+            }
+            Source::Samples(record) => record,
+        };
+        let (volume, hit) = self.state.cache.get_or_compute(
+            &format!("{}:{}", Stage::Load.name(), record.id),
+            |v: &CubicVolume| v.len() * std::mem::size_of::<f32>(),
+            || self.pool.install(|| load_samples(self.state, record)),
+        )?;
+        Ok(Loaded {
+            input: VolumeInput::Cubic(volume),
+            origin: if hit { Origin::Cached } else { Origin::Read },
+        })
+    }
+
+    fn stage<T: StageValue>(
+        &self,
+        stage: Stage,
+        key: &str,
+        compute: impl FnOnce() -> Result<T, RunError>,
+    ) -> Result<(Arc<T>, bool), RunError> {
+        let key = format!("{}:{}:{key}", stage.name(), self.volume_key);
+        self.state.cache.get_or_compute(&key, T::bytes, compute)
+    }
+
+    fn install<R: Send>(&self, work: impl FnOnce() -> R + Send) -> R {
+        self.pool.install(work)
+    }
 }
 
 /// Runs a scene, taking what it can from the cache; `stats.cached` names those stages.
@@ -118,118 +155,12 @@ pub fn run_job(
     scene: &Scene,
     progress: Progress<'_>,
 ) -> Result<JobOutput, RunError> {
-    let start = Instant::now();
-    let check = |f: f64| {
-        if progress(f) {
-            Ok(())
-        } else {
-            Err(RunError::Job(JobError::Cancelled))
-        }
-    };
     let (volume_key, source) = resolve(state, scene)?;
-    let mut cached = Vec::new();
-    let mut timings = crate::job::stats::Timings::default();
-
-    // The input is loaded only when a stage below has to be computed; its time is
-    // taken out of that stage's.
-    let input_cell: OnceLock<VolumeInput> = OnceLock::new();
-    let load_ms = Cell::new(0.0);
-    let load_hit = Cell::new(None::<bool>);
-    let input = || -> Result<VolumeInput, RunError> {
-        if let Some(i) = input_cell.get() {
-            return Ok(i.clone());
-        }
-        let loaded = match &source {
-            Source::Synthetic(spec) => VolumeInput::Synthetic(*spec),
-            Source::Samples(record) => {
-                let t = Instant::now();
-                let (volume, hit) = state.cache.get_or_compute(
-                    &format!("input:{}", record.id),
-                    |v: &CubicVolume| v.len() * 4,
-                    || pool.install(|| load_samples(state, record)),
-                )?;
-                load_ms.set(ms(t));
-                load_hit.set(Some(hit));
-                VolumeInput::Cubic(volume)
-            }
-        };
-        Ok(input_cell.get_or_init(|| loaded).clone())
+    let stages = CachedStages {
+        state,
+        pool,
+        volume_key,
+        source,
     };
-
-    let lattice_key = format!(
-        "{volume_key}:{}:{:?}",
-        scene.lattice.kind, scene.lattice.density
-    );
-    let t = Instant::now();
-    let (lattice, hit) = state.cache.get_or_compute(
-        &format!("lattice:{lattice_key}"),
-        |e: &LatticeEntry| e.volume.grid.layout().len() * 4,
-        || -> Result<LatticeEntry, RunError> {
-            let input = input()?;
-            let (volume, skipped) = pool.install(|| lattice_volume(&input, scene))?;
-            Ok(LatticeEntry { volume, skipped })
-        },
-    )?;
-    if hit {
-        cached.push("resample".to_string());
-    } else {
-        timings.resample = (ms(t) - load_ms.get()).max(0.0);
-    }
-    check(0.2)?;
-
-    let estimator = match scene.surface.estimator {
-        Estimator::Moments => "moments",
-        Estimator::Gradient => "gradient",
-    };
-    let surface_key = format!(
-        "surface:{lattice_key}:{:?}:{estimator}:{:?}",
-        scene.iso, scene.surface.offset
-    );
-    let loaded_before = load_ms.get();
-    let t = Instant::now();
-    let (surface, hit) = state.cache.get_or_compute(
-        &surface_key,
-        |e: &SurfaceEntry| {
-            let (band, classes) = e.surface.bytes();
-            band + classes
-        },
-        || -> Result<SurfaceEntry, RunError> {
-            let input = input()?;
-            let mut skipped = BTreeMap::new();
-            let surface =
-                pool.install(|| build_surface(&input, &lattice.volume, scene, &mut skipped))?;
-            Ok(SurfaceEntry { surface, skipped })
-        },
-    )?;
-    if hit {
-        cached.push("surface".to_string());
-    } else {
-        timings.surface = (ms(t) - (load_ms.get() - loaded_before)).max(0.0);
-    }
-    check(0.4)?;
-
-    timings.load = load_ms.get();
-    if load_hit.get() == Some(true) {
-        cached.insert(0, "load".to_string());
-    }
-    let mut skipped = surface.skipped.clone();
-    if let Some(reason) = &lattice.skipped {
-        skipped.insert("resample".into(), reason.clone());
-    }
-    for stage in &cached {
-        skipped.insert(stage.clone(), "taken from the cache".into());
-    }
-    let synthetic = match &source {
-        Source::Synthetic(spec) => Some(spec),
-        Source::Samples(_) => None,
-    };
-    let prepared = Prepared {
-        synthetic,
-        samples: lattice.volume.grid.layout().len(),
-        surface: &surface.surface,
-        timings,
-        skipped,
-        cached,
-    };
-    Ok(pool.install(|| render_prepared(scene, prepared, start, progress))?)
+    run_stages(scene, &stages, progress)
 }

@@ -10,8 +10,7 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::Instant;
 
-use crate::job::pipeline::Progress;
-use crate::job::{JobError, JobOutput, Scene};
+use crate::job::{JobError, JobOutput, Progress, Scene};
 use crate::render::outputs::{DEPTH_FILE, IMAGE_FILE, NORMAL_FILE};
 
 use super::error::StoreError;

@@ -1,0 +1,334 @@
+//! The staged driver every job runs, on the command line and in the server: resample (the
+//! volume onto the lattice), surface, render. Progress (0.2 after resampling, 0.4 after
+//! the surface, the frame's own progress up to 1), cancellation, timings and the `cached`
+//! and `skipped` stats are defined here once; where a stage's value comes from is the
+//! caller's [`CacheHook`]: the server's keeps values by content key, [`NoCache`]
+//! computes every one.
+
+use std::cell::{Cell, OnceCell};
+use std::sync::Arc;
+use std::time::Instant;
+
+use crate::render::Frame;
+use crate::surface::Surface;
+use crate::volume::synthetic::SyntheticSpec;
+use crate::volume::LatticeVolume;
+
+use super::input::VolumeInput;
+use super::pipeline::{build_surface, lattice_volume, render_prepared, Prepared};
+use super::scene::{estimator_name, Scene};
+use super::stats::{JobStats, Timings};
+use super::JobError;
+
+/// A finished job: the frame (with the buffers the scene asked for) and its stats.
+#[derive(Debug, Clone)]
+pub struct JobOutput {
+    pub frame: Frame,
+    pub stats: JobStats,
+}
+
+/// Where the job reports its progress (0..1); answering false cancels it.
+pub type Progress<'a> = &'a (dyn Fn(f64) -> bool + Sync);
+
+/// A stage whose value a cache may hold; its name is the one `stats.cached` lists.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    Load,
+    Resample,
+    Surface,
+}
+
+impl Stage {
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Load => "load",
+            Stage::Resample => "resample",
+            Stage::Surface => "surface",
+        }
+    }
+}
+
+/// The resample stage's value: the lattice volume, and why resampling was skipped.
+pub struct LatticeStage {
+    pub volume: LatticeVolume,
+    pub skipped: Option<String>,
+}
+
+/// The surface stage's value: the surface, and what building it skipped.
+pub struct SurfaceStage {
+    pub surface: Surface,
+    pub skipped: std::collections::BTreeMap<String, String>,
+}
+
+/// A stage's value as a cache keeps it, with the bytes it holds.
+pub trait StageValue: Send + Sync + 'static {
+    fn bytes(&self) -> usize;
+}
+
+impl StageValue for LatticeStage {
+    fn bytes(&self) -> usize {
+        self.volume.grid.layout().len() * std::mem::size_of::<f32>()
+    }
+}
+
+impl StageValue for SurfaceStage {
+    fn bytes(&self) -> usize {
+        let (band, classes) = self.surface.bytes();
+        band + classes
+    }
+}
+
+/// Where the input volume came from, which decides its `load` time and cache entry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Origin {
+    /// Already at hand (synthetic, or loaded by the caller): no load time.
+    Given,
+    /// Read from storage.
+    Read,
+    /// Taken from the cache.
+    Cached,
+}
+
+/// The job's input volume, as the cache hands it over.
+pub struct Loaded {
+    pub input: VolumeInput,
+    pub origin: Origin,
+}
+
+/// Where a job's stages come from: the hook through which the server's stage cache (or
+/// none, on the command line) serves the driver.
+pub trait CacheHook {
+    /// The caller's error; the driver's own errors (cancellation included) convert into it.
+    type Error: From<JobError>;
+
+    /// The analytic volume when the job's volume is synthetic, known before anything is
+    /// loaded: it gives the scene's default iso and the truth the frame is compared with.
+    fn synthetic(&self) -> Option<&SyntheticSpec>;
+
+    /// The job's input volume. Called at most once per job, only when a stage has to be
+    /// computed, and (like `stage`) on the driver's thread, never inside `install`.
+    fn load(&self) -> Result<Loaded, Self::Error>;
+
+    /// The value of `stage` for the job's volume and `key` (everything else the value
+    /// depends on), and true when it came from the cache; otherwise `compute`'s, and false.
+    /// Called on the driver's thread, never inside `install`, so a job waiting here for
+    /// another job's stage never blocks a thread of the pool.
+    fn stage<T: StageValue>(
+        &self,
+        stage: Stage,
+        key: &str,
+        compute: impl FnOnce() -> Result<T, Self::Error>,
+    ) -> Result<(Arc<T>, bool), Self::Error>;
+
+    /// Runs a stage's work where the caller wants it (the server's rayon pool).
+    fn install<R: Send>(&self, work: impl FnOnce() -> R + Send) -> R;
+}
+
+/// The command line's hook: the input at hand, every stage computed, its work run on the
+/// calling thread (and rayon's global pool).
+pub struct NoCache<'a> {
+    input: &'a VolumeInput,
+}
+
+impl<'a> NoCache<'a> {
+    pub fn new(input: &'a VolumeInput) -> NoCache<'a> {
+        NoCache { input }
+    }
+}
+
+impl CacheHook for NoCache<'_> {
+    type Error = JobError;
+
+    fn synthetic(&self) -> Option<&SyntheticSpec> {
+        self.input.synthetic()
+    }
+
+    fn load(&self) -> Result<Loaded, JobError> {
+        Ok(Loaded {
+            input: self.input.clone(),
+            origin: Origin::Given,
+        })
+    }
+
+    fn stage<T: StageValue>(
+        &self,
+        _stage: Stage,
+        _key: &str,
+        compute: impl FnOnce() -> Result<T, JobError>,
+    ) -> Result<(Arc<T>, bool), JobError> {
+        Ok((Arc::new(compute()?), false))
+    }
+
+    fn install<R: Send>(&self, work: impl FnOnce() -> R + Send) -> R {
+        work()
+    }
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// The input, loaded on first use, with the time loading took (kept out of the stage
+/// that asked for it).
+struct LazyInput<'c, C: CacheHook> {
+    hook: &'c C,
+    input: OnceCell<VolumeInput>,
+    load_ms: Cell<f64>,
+    origin: Cell<Option<Origin>>,
+}
+
+impl<'c, C: CacheHook> LazyInput<'c, C> {
+    fn new(hook: &'c C) -> Self {
+        LazyInput {
+            hook,
+            input: OnceCell::new(),
+            load_ms: Cell::new(0.0),
+            origin: Cell::new(None),
+        }
+    }
+
+    fn get(&self) -> Result<&VolumeInput, C::Error> {
+        if let Some(input) = self.input.get() {
+            return Ok(input);
+        }
+        let t = Instant::now();
+        let loaded = self.hook.load()?;
+        if loaded.origin != Origin::Given {
+            self.load_ms.set(ms(t));
+        }
+        self.origin.set(Some(loaded.origin));
+        Ok(self.input.get_or_init(|| loaded.input))
+    }
+
+    /// Runs `stage` through the cache: its value, and its own time (0 when cached, the
+    /// load time inside it left out), noting it in `cached` when it came from the cache.
+    fn stage<T: StageValue>(
+        &self,
+        stage: Stage,
+        key: &str,
+        cached: &mut Vec<String>,
+        compute: impl FnOnce(&VolumeInput) -> Result<T, C::Error>,
+    ) -> Result<(Arc<T>, f64), C::Error> {
+        let loaded_before = self.load_ms.get();
+        let t = Instant::now();
+        let (value, hit) = self.hook.stage(stage, key, || compute(self.get()?))?;
+        if hit {
+            cached.push(stage.name().to_string());
+            return Ok((value, 0.0));
+        }
+        let loading = self.load_ms.get() - loaded_before;
+        Ok((value, (ms(t) - loading).max(0.0)))
+    }
+}
+
+/// Runs a scene: each stage from `hook` or computed, then the frame and its stats.
+/// `stats.cached` names the stages the cache gave (`skipped` says so too).
+pub fn run_stages<C: CacheHook>(
+    scene: &Scene,
+    hook: &C,
+    progress: Progress<'_>,
+) -> Result<JobOutput, C::Error> {
+    let start = Instant::now();
+    let check = |f: f64| -> Result<(), C::Error> {
+        if progress(f) {
+            Ok(())
+        } else {
+            Err(JobError::Cancelled.into())
+        }
+    };
+    let synthetic = hook.synthetic();
+    let iso = scene.iso;
+    let input = LazyInput::new(hook);
+    let mut timings = Timings::default();
+    let mut cached = Vec::new();
+
+    let lattice_key = format!("{}:{:?}", scene.lattice.kind, scene.lattice.density);
+    let (lattice, resample_ms) =
+        input.stage(Stage::Resample, &lattice_key, &mut cached, |input| {
+            let (volume, skipped) = hook.install(|| lattice_volume(input, scene))?;
+            Ok(LatticeStage { volume, skipped })
+        })?;
+    timings.resample = resample_ms;
+    check(0.2)?;
+
+    let surface_key = format!(
+        "{lattice_key}:{iso:?}:{}:{:?}",
+        estimator_name(scene.surface.estimator),
+        scene.surface.offset
+    );
+    let (surface, surface_ms) =
+        input.stage(Stage::Surface, &surface_key, &mut cached, |input| {
+            let mut skipped = Default::default();
+            let surface =
+                hook.install(|| build_surface(input, &lattice.volume, scene, &mut skipped))?;
+            Ok(SurfaceStage { surface, skipped })
+        })?;
+    timings.surface = surface_ms;
+    check(0.4)?;
+
+    timings.load = input.load_ms.get();
+    if input.origin.get() == Some(Origin::Cached) {
+        cached.insert(0, Stage::Load.name().to_string());
+    }
+    let mut skipped = surface.skipped.clone();
+    if let Some(reason) = &lattice.skipped {
+        skipped.insert(Stage::Resample.name().into(), reason.clone());
+    }
+    for stage in &cached {
+        skipped.insert(stage.clone(), "taken from the cache".into());
+    }
+    let prepared = Prepared {
+        synthetic,
+        iso,
+        samples: lattice.volume.grid.layout().len(),
+        surface: &surface.surface,
+        timings,
+        skipped,
+        cached,
+    };
+    Ok(hook.install(|| render_prepared(scene, prepared, start, progress))?)
+}
+
+/// Runs a scene on an input at hand, computing every stage (the command line's job).
+pub fn run(
+    scene: &Scene,
+    input: &VolumeInput,
+    progress: Progress<'_>,
+) -> Result<JobOutput, JobError> {
+    run_stages(scene, &NoCache::new(input), progress)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Mutex;
+
+    use super::*;
+    use crate::job::load_volume;
+
+    const SPHERE: &str = r#"{"kind": "sphere", "size": [24, 24, 24]}"#;
+
+    #[test]
+    fn progress_marks_each_stage_and_false_cancels() {
+        let s = Scene::from_json(&format!(
+            r#"{{"volume": {{"synthetic": {SPHERE}}},
+                "camera": {{"eye": [70, -45, 55], "target": [11.5, 11.5, 11.5]}},
+                "image": {{"width": 24, "height": 24}}}}"#
+        ))
+        .unwrap();
+        let input = load_volume(&s.volume).unwrap();
+        let seen = Mutex::new(Vec::new());
+        run(&s, &input, &|f| {
+            seen.lock().unwrap().push(f);
+            true
+        })
+        .unwrap();
+        let seen = seen.into_inner().unwrap();
+        assert_eq!(seen[..2], [0.2, 0.4], "{seen:?}");
+        assert!(seen.windows(2).all(|w| w[0] <= w[1]), "{seen:?}");
+        assert_eq!(seen.last(), Some(&1.0), "{seen:?}");
+        for stop in [0.2, 0.4, 0.7] {
+            let err = run(&s, &input, &|f| f < stop).unwrap_err();
+            assert!(matches!(err, JobError::Cancelled), "{stop}: {err}");
+        }
+    }
+}
