@@ -6,7 +6,7 @@
 use serde::Serialize;
 use serde_json::json;
 
-use crate::job::scene::SceneError;
+use crate::job::scene::{estimator_name, tracer_name, SceneError};
 use crate::job::Scene;
 use crate::lattice::{LatticeKind, Tracer};
 use crate::render::Antialias;
@@ -128,20 +128,6 @@ pub struct Cell {
     pub estimator: Estimator,
     pub tracer: Tracer,
     pub antialias: Antialias,
-}
-
-pub fn estimator_name(e: Estimator) -> &'static str {
-    match e {
-        Estimator::Moments => "moments",
-        Estimator::Gradient => "gradient",
-    }
-}
-
-pub fn tracer_name(t: Tracer) -> &'static str {
-    match t {
-        Tracer::Line => "line",
-        Tracer::Walk => "walk",
-    }
 }
 
 impl Cell {

@@ -15,6 +15,7 @@ use std::time::Instant;
 use serde::Serialize;
 use thiserror::Error;
 
+use crate::job::scene::estimator_name;
 use crate::job::{load_volume, run as run_job, JobError};
 use crate::render::write_atomic;
 
@@ -107,7 +108,7 @@ fn analyse(config: BenchConfig, cells: Vec<CellResult>, wall_s: f64) -> BenchRep
             for lattice in &config.lattices {
                 let l = lattice.to_string();
                 if l != "cc" {
-                    let e = matrix::estimator_name(estimator);
+                    let e = estimator_name(estimator);
                     lattices_vs_cc.push(compare_with_cc(name, e, &mine, &l));
                 }
             }

@@ -3,9 +3,10 @@
 
 use serde::Serialize;
 
+use crate::job::scene::{estimator_name, tracer_name};
 use crate::job::stats::JobStats;
 
-use super::matrix::{estimator_name, tracer_name, Cell};
+use super::matrix::Cell;
 
 /// A finished cell. The errors are `None` when the job failed (`failure` says why) or
 /// when no pixel was hit by both the frame and the truth.
