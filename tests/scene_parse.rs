@@ -66,7 +66,8 @@ fn defaults() {
             density: 1.0
         }
     );
-    assert_eq!(s.iso, 0.5);
+    assert_eq!(s.iso, None);
+    assert_eq!(s.iso_on(None), 0.5);
     assert_eq!(
         s.surface,
         SurfaceSpec {
@@ -382,7 +383,7 @@ fn every_bad_value_is_rejected() {
     // JSON has no infinities or NaN: non-finite values reach only scenes built in code.
     let parsed = Scene::from_json(&base().to_string()).unwrap();
     let mut s = parsed.clone();
-    s.iso = f64::NAN;
+    s.iso = Some(f64::NAN);
     assert!(s
         .validate()
         .unwrap_err()

@@ -11,7 +11,6 @@ use crate::job::Scene;
 use crate::lattice::{LatticeKind, Tracer};
 use crate::render::Antialias;
 use crate::surface::Estimator;
-use crate::volume::synthetic::PHANTOM_ISO;
 
 /// A test signal: a synthetic volume with an analytic truth.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -37,14 +36,6 @@ impl Signal {
             Signal::Torus => "torus",
             Signal::MarschnerLobb => "marschner_lobb",
             Signal::Phantom => "phantom",
-        }
-    }
-
-    /// The iso-value whose object has an exact analytic boundary (CONTRACT.md).
-    fn iso(self) -> f64 {
-        match self {
-            Signal::Phantom => PHANTOM_ISO,
-            _ => 0.5,
         }
     }
 }
@@ -131,8 +122,9 @@ pub struct Cell {
 }
 
 impl Cell {
-    /// The scene, through the same JSON a user would write. The camera looks at the box
-    /// centre from about three box sides away, so the whole box is in view.
+    /// The scene, through the same JSON a user would write (at the signal's own default
+    /// iso). The camera looks at the box centre from about three box sides away, so the
+    /// whole box is in view.
     pub fn scene(&self, config: &BenchConfig) -> Result<Scene, SceneError> {
         let n = config.size;
         let side = (n - 1) as f64;
@@ -145,7 +137,6 @@ impl Cell {
         let scene = json!({
             "volume": {"synthetic": {"kind": self.signal.name(), "size": [n, n, n]}},
             "lattice": {"kind": self.lattice.to_string(), "density": self.density},
-            "iso": self.signal.iso(),
             "surface": {"estimator": estimator_name(self.estimator)},
             "tracer": tracer_name(self.tracer),
             "camera": {"eye": eye, "target": [c, c, c], "up": [0, 0, 1], "fov_deg": 30},

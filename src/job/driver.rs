@@ -237,7 +237,7 @@ pub fn run_stages<C: CacheHook>(
         }
     };
     let synthetic = hook.synthetic();
-    let iso = scene.iso;
+    let iso = scene.iso_on(synthetic);
     let input = LazyInput::new(hook);
     let mut timings = Timings::default();
     let mut cached = Vec::new();
@@ -305,16 +305,52 @@ mod tests {
     use super::*;
     use crate::job::load_volume;
 
-    const SPHERE: &str = r#"{"kind": "sphere", "size": [24, 24, 24]}"#;
+    /// A scene on a synthetic volume of side 64, seen whole, 32² pixels.
+    fn scene(synthetic: &str, iso: &str) -> Scene {
+        Scene::from_json(&format!(
+            r#"{{"volume": {{"synthetic": {synthetic}}}, {iso}
+                "camera": {{"eye": [190, -120, 150], "target": [31.5, 31.5, 31.5]}},
+                "image": {{"width": 32, "height": 32}}}}"#
+        ))
+        .unwrap()
+    }
+
+    fn render(scene: &Scene) -> JobOutput {
+        let input = load_volume(&scene.volume).unwrap();
+        run(scene, &input, &|_| true).unwrap()
+    }
+
+    const PHANTOM: &str = r#"{"kind": "phantom", "size": [64, 64, 64]}"#;
+    const SPHERE: &str = r#"{"kind": "sphere", "size": [64, 64, 64]}"#;
+
+    #[test]
+    fn a_phantom_without_iso_renders_at_the_phantoms_own_iso() {
+        let default = render(&scene(PHANTOM, ""));
+        let at_01 = render(&scene(PHANTOM, r#""iso": 0.1,"#));
+        let at_05 = render(&scene(PHANTOM, r#""iso": 0.5,"#));
+        assert_eq!(default.frame, at_01.frame);
+        assert_eq!(default.stats.surface_cells, at_01.stats.surface_cells);
+        assert_eq!(default.stats.errors, at_01.stats.errors);
+        assert_ne!(at_05.stats.surface_cells, at_01.stats.surface_cells);
+        assert_ne!(at_05.frame, at_01.frame);
+        // At iso 0.5 the phantom's thin skull shell renders torn against the truth at that
+        // iso; at the phantom's own iso it does not.
+        let silhouette = |o: &JobOutput| o.stats.errors.as_ref().unwrap().silhouette_mismatch;
+        assert!(silhouette(&default) <= 0.02, "{}", silhouette(&default));
+        assert!(silhouette(&at_05) > 0.075, "{}", silhouette(&at_05));
+    }
+
+    #[test]
+    fn a_sphere_without_iso_renders_at_one_half() {
+        let default = render(&scene(SPHERE, ""));
+        let at_05 = render(&scene(SPHERE, r#""iso": 0.5,"#));
+        assert_eq!(default.frame, at_05.frame);
+        assert_eq!(default.stats.surface_cells, at_05.stats.surface_cells);
+    }
 
     #[test]
     fn progress_marks_each_stage_and_false_cancels() {
-        let s = Scene::from_json(&format!(
-            r#"{{"volume": {{"synthetic": {SPHERE}}},
-                "camera": {{"eye": [70, -45, 55], "target": [11.5, 11.5, 11.5]}},
-                "image": {{"width": 24, "height": 24}}}}"#
-        ))
-        .unwrap();
+        let s = scene(SPHERE, "");
         let input = load_volume(&s.volume).unwrap();
         let seen = Mutex::new(Vec::new());
         run(&s, &input, &|f| {

@@ -70,7 +70,7 @@ pub fn build_surface(
     skipped: &mut BTreeMap<String, String>,
 ) -> Result<Surface, JobError> {
     let params = SurfaceParams {
-        iso: scene.iso,
+        iso: scene.iso_on(input.synthetic()),
         offset: scene.surface.offset,
         world_max: input.world_max(),
     };

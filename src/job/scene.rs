@@ -3,10 +3,11 @@
 //! `Scene::from_json` reports the path of the offending field (e.g. `camera.fovv`).
 //!
 //! Defaults beyond the contract's: lattice `{"kind": "bcc", "density": 1}` (the lattice
-//! this crate is about); iso 0.5; surface estimator `gradient` (needs no fitting, so it is
-//! the cheap choice; `moments` is opt-in) with offset 0; tracer `line` (the paper's);
-//! antialias 1; no lights (a headlight); outputs `["color"]`; the default `Material`;
-//! background black; no shadows.
+//! this crate is about); iso the volume's own (`Scene::iso_on`: the phantom's 0.1, else
+//! 0.5); surface estimator `gradient` (needs no fitting, so it is the cheap choice;
+//! `moments` is opt-in) with offset 0; tracer `line` (the paper's); antialias 1; no
+//! lights (a headlight); outputs `["color"]`; the default `Material`; background black;
+//! no shadows.
 
 use std::collections::HashSet;
 use std::fmt;
@@ -23,7 +24,10 @@ use crate::render::camera::{Camera, CameraSpec};
 use crate::render::shading::{Background, LightSpec, Lights, Material};
 pub use crate::surface::Estimator;
 pub use crate::volume::ingest::{DType, Endian};
+use crate::volume::synthetic::SyntheticSpec;
 
+/// The iso-value of a scene without `iso` on a volume without a default of its own.
+pub const DEFAULT_ISO: f64 = 0.5;
 /// Largest image side, in pixels.
 pub const MAX_IMAGE_SIDE: u32 = 8192;
 /// Prefix of volume ids handed out by `POST /v1/volumes`.
@@ -61,8 +65,9 @@ pub struct Scene {
     pub volume: VolumeSpec,
     #[serde(default)]
     pub lattice: LatticeSpec,
-    #[serde(default = "default_iso")]
-    pub iso: f64,
+    /// None: the volume's own default (`iso_on`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iso: Option<f64>,
     #[serde(default)]
     pub surface: SurfaceSpec,
     #[serde(default)]
@@ -80,10 +85,6 @@ pub struct Scene {
     /// Trace shadow rays towards each light.
     #[serde(default)]
     pub shadows: bool,
-}
-
-fn default_iso() -> f64 {
-    0.5
 }
 
 /// An estimator's name in a scene and in stats.json.
@@ -273,6 +274,14 @@ impl Scene {
         Ok(scene)
     }
 
+    /// The iso-value on the scene's volume: `iso` when given, else the synthetic volume's
+    /// own default (each field's usual iso, e.g. `PHANTOM_ISO` for the phantom), else
+    /// `DEFAULT_ISO`.
+    pub fn iso_on(&self, synthetic: Option<&SyntheticSpec>) -> f64 {
+        self.iso
+            .unwrap_or_else(|| synthetic.map_or(DEFAULT_ISO, SyntheticSpec::iso))
+    }
+
     /// Check every value's range (`from_json` does this; call it for scenes built in code).
     pub fn validate(&self) -> Result<(), SceneError> {
         self.validate_volume()?;
@@ -285,8 +294,8 @@ impl Scene {
                 ));
             }
         }
-        if !self.iso.is_finite() {
-            return Err(invalid("iso", format!("must be finite, got {}", self.iso)));
+        if let Some(iso) = self.iso.filter(|v| !v.is_finite()) {
+            return Err(invalid("iso", format!("must be finite, got {iso}")));
         }
         let density = self.lattice.density;
         if !(density.is_finite() && density > 0.0) {

@@ -164,3 +164,57 @@ pub fn run_job(
     };
     run_stages(scene, &stages, progress)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::server::{open, Config};
+
+    const PHANTOM: &str = r#"{"kind": "phantom", "size": [20, 20, 20]}"#;
+
+    fn scene(volume: &str, iso: &str) -> Scene {
+        Scene::from_json(&format!(
+            r#"{{"volume": {volume}, {iso}
+                "camera": {{"eye": [60, -40, 45], "target": [9.5, 9.5, 9.5]}},
+                "image": {{"width": 16, "height": 16}}}}"#
+        ))
+        .unwrap()
+    }
+
+    /// A stored phantom without `iso` renders at the phantom's own iso: the same frame as
+    /// an explicit 0.1, and the same surface in the cache; an explicit 0.5 is a surface of
+    /// its own.
+    #[test]
+    fn a_stored_phantom_without_iso_takes_the_phantoms_iso() {
+        let dir = std::env::temp_dir().join(format!("latticeray-runner-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let config = Config::new("127.0.0.1:0".parse().unwrap(), dir.clone());
+        let (state, pool) = open(config).unwrap();
+        let spec = SyntheticSpec::from_json(PHANTOM).unwrap();
+        let id = synthetic_key(&spec).unwrap();
+        let record = VolumeRecord {
+            id: id.clone(),
+            dims: spec.size(),
+            spacing: [1.0; 3],
+            bytes: 0,
+            source: VolumeSource::Synthetic(spec),
+            created_ms: 0,
+        };
+        state.store.put_volume(&record).unwrap();
+        let run = |s: &Scene| run_job(&state, &pool, s, &|_| true).unwrap();
+
+        let inline = run(&scene(
+            &format!(r#"{{"synthetic": {PHANTOM}}}"#),
+            r#""iso": 0.1,"#,
+        ));
+        assert!(inline.stats.cached.is_empty(), "{:?}", inline.stats.cached);
+        let stored = run(&scene(&format!("\"{id}\""), ""));
+        assert_eq!(stored.stats.cached, ["resample", "surface"]);
+        assert_eq!(stored.frame, inline.frame);
+        assert_eq!(stored.stats.errors, inline.stats.errors);
+        let at_05 = run(&scene(&format!("\"{id}\""), r#""iso": 0.5,"#));
+        assert_eq!(at_05.stats.cached, ["resample"]);
+        assert_ne!(at_05.stats.surface_cells, inline.stats.surface_cells);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

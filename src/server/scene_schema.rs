@@ -170,7 +170,10 @@ pub fn scene() -> Schema {
             ),
             (
                 "iso",
-                s(number("iso-value; object = value ≥ iso (default 0.5)")),
+                s(number(
+                    "iso-value; object = value ≥ iso (default: the synthetic volume's own, \
+                     0.1 for phantom; else 0.5)",
+                )),
             ),
             (
                 "surface",
