@@ -42,7 +42,8 @@ enum Command {
         #[arg(long)]
         walk: bool,
     },
-    /// Render a scene (CONTRACT.md) to DIR/image.png, DIR/stats.json and the asked buffers.
+    /// Render a scene (a JSON file; see the README) to DIR/image.png, DIR/stats.json and
+    /// the asked buffers.
     Render {
         /// The scene JSON file.
         scene: PathBuf,
@@ -50,8 +51,8 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Run the HTTP service (CONTRACT.md "HTTP"); LATTICERAY_TOKEN, when set, is the
-    /// bearer token every endpoint but /healthz asks for.
+    /// Run the HTTP service (see the README and api/openapi.json); LATTICERAY_TOKEN, when
+    /// set, is the bearer token every endpoint but /healthz asks for.
     Serve(latticeray::server::ServeArgs),
     /// Print the service's OpenAPI 3.1 document (committed as api/openapi.json).
     Openapi,

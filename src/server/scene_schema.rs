@@ -1,4 +1,4 @@
-//! JSON Schemas of the scene (CONTRACT.md "Scene") and of a synthetic volume, for the
+//! JSON Schemas of the scene and of a synthetic volume, for the
 //! OpenAPI document. The scene types live in `job` and `volume`, which know nothing of
 //! OpenAPI; the test below checks that every field they serialise is described here.
 
@@ -151,7 +151,7 @@ pub fn scene() -> Schema {
         .unique_items(true)
         .description(Some("default [\"color\"]"));
     object(
-        "One render job (CONTRACT.md \"Scene\"). Unknown fields are errors naming the field.",
+        "One render job. Unknown fields are errors naming the field.",
         vec![
             ("volume", s(volume.into())),
             (
@@ -202,7 +202,7 @@ pub fn scene() -> Schema {
             (
                 "camera",
                 s(object(
-                    "CONTRACT.md camera",
+                    "the camera: rays from `eye` through the image towards `target`",
                     vec![
                         ("eye", s(vec3("ray origin"))),
                         ("target", s(vec3("looked at"))),
