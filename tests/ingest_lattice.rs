@@ -4,7 +4,7 @@ mod ingest_support;
 
 use ingest_support::*;
 use latticeray::lattice::LatticeKind;
-use latticeray::volume::ingest::{layout_for, parse_lattice_raw, read_lattice_raw, DType, Endian};
+use latticeray::volume::ingest::{layout_for, read_lattice_raw, DType, Endian};
 use latticeray::volume::VolumeError;
 
 #[test]
@@ -57,7 +57,7 @@ fn bcc_and_fcc_files_put_every_sample_at_its_lattice_point() {
             (DType::U16, Endian::Little),
         ] {
             let bytes = lattice_file(kind, n, dtype, endian);
-            let vol = parse_lattice_raw(&bytes, kind, n, dtype, endian, 2.0).unwrap();
+            let vol = read_lattice_raw(bytes.as_slice(), kind, n, dtype, endian, 2.0).unwrap();
             assert_eq!(vol.lattice.kind, kind);
             assert_eq!(vol.lattice.spacing(), 2.0);
             assert_eq!(vol.lattice.origin(), [0.0; 3]);
@@ -77,28 +77,21 @@ fn bcc_and_fcc_files_put_every_sample_at_its_lattice_point() {
                     assert_eq!(vol.lattice.point_to_world(p), want);
                 }
             }
-            let streamed = read_lattice_raw(bytes.as_slice(), kind, n, dtype, endian, 2.0).unwrap();
-            assert_eq!(streamed, vol);
         }
     }
 }
 
 #[test]
 fn wrong_byte_count_says_expected_and_received() {
-    // (lattice, sample type, bytes kept, through the streaming reader): 2×2×2 per coset.
+    // (lattice, sample type, bytes kept): 2×2×2 per coset.
     let cases = [
-        (LatticeKind::Fcc, DType::U8, 31, false),
-        (LatticeKind::Bcc, DType::U16, 16, true),
+        (LatticeKind::Fcc, DType::U8, 31),
+        (LatticeKind::Bcc, DType::U16, 16),
     ];
-    for (kind, dtype, kept, streamed) in cases {
+    for (kind, dtype, kept) in cases {
         let bytes = lattice_file(kind, [2, 2, 2], dtype, Endian::Little);
         let part = &bytes[..kept];
-        let err = if streamed {
-            read_lattice_raw(part, kind, [2, 2, 2], dtype, Endian::Little, 1.0)
-        } else {
-            parse_lattice_raw(part, kind, [2, 2, 2], dtype, Endian::Little, 1.0)
-        }
-        .unwrap_err();
+        let err = read_lattice_raw(part, kind, [2, 2, 2], dtype, Endian::Little, 1.0).unwrap_err();
         let (expected, kept) = (bytes.len() as u64, kept as u64);
         assert!(
             matches!(err, VolumeError::ByteCount { expected: e, got } if e == expected && got == kept),
@@ -112,8 +105,8 @@ fn nan_samples_name_their_coset_and_index() {
     let mut values = vec![0.0; 4 * 8];
     values[2 * 8 + linear([2, 2, 2], [1, 0, 1])] = f64::NAN; // coset 2
     let bytes = encode(&values, DType::F32, Endian::Little);
-    let err = parse_lattice_raw(
-        &bytes,
+    let err = read_lattice_raw(
+        bytes.as_slice(),
         LatticeKind::Fcc,
         [2, 2, 2],
         DType::F32,
@@ -137,8 +130,8 @@ fn nan_samples_name_their_coset_and_index() {
 
 #[test]
 fn bad_dims_and_spacing_are_refused() {
-    let err = parse_lattice_raw(
-        &[],
+    let err = read_lattice_raw(
+        &[][..],
         LatticeKind::Bcc,
         [0, 2, 2],
         DType::U8,
@@ -147,8 +140,8 @@ fn bad_dims_and_spacing_are_refused() {
     )
     .unwrap_err();
     assert!(matches!(err, VolumeError::ZeroDims { .. }), "{err:?}");
-    let err = parse_lattice_raw(
-        &[0; 16],
+    let err = read_lattice_raw(
+        &[0u8; 16][..],
         LatticeKind::Bcc,
         [2, 2, 2],
         DType::U8,
@@ -160,8 +153,8 @@ fn bad_dims_and_spacing_are_refused() {
         err.to_string().contains("cube side must be finite and > 0"),
         "{err}"
     );
-    let err = parse_lattice_raw(
-        &[],
+    let err = read_lattice_raw(
+        &[][..],
         LatticeKind::Fcc,
         [1024, 1024, 512],
         DType::U8,

@@ -3,9 +3,7 @@
 use std::time::Instant;
 
 use latticeray::lattice::LatticeKind;
-use latticeray::volume::synthetic::{
-    gradient_on_lattice, sample_on_cubic, sample_on_lattice, SyntheticSpec,
-};
+use latticeray::volume::synthetic::{sample_on_cubic, sample_on_lattice, SyntheticSpec};
 
 fn spec(json: &str) -> SyntheticSpec {
     SyntheticSpec::from_json(json).unwrap()
@@ -35,8 +33,6 @@ fn samples_are_the_field_at_the_lattice_points() {
     for kind in LatticeKind::ALL {
         let v = sample_on_lattice(&s, kind, 1.3).unwrap();
         let (lattice, grid) = (v.lattice, &v.grid);
-        let (gl, gg) = gradient_on_lattice(&s, kind, 1.3).unwrap();
-        assert_eq!(gl, lattice);
         let max = s.world_max();
         for i in (0..grid.data().len()).step_by(97) {
             let p = grid.layout().point(i);
@@ -46,7 +42,6 @@ fn samples_are_the_field_at_the_lattice_points() {
                 "{x:?}"
             );
             assert_eq!(grid.data()[i], field.value(x) as f32);
-            assert_eq!(gg.data()[i], field.gradient(x).map(|g| g as f32));
         }
     }
 }

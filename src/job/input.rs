@@ -41,15 +41,6 @@ impl VolumeInput {
             _ => None,
         }
     }
-
-    /// Samples in the input.
-    pub fn samples(&self) -> usize {
-        match self {
-            VolumeInput::Synthetic(s) => s.sample_count(),
-            VolumeInput::Cubic(v) => v.len(),
-            VolumeInput::Lattice(v) => v.grid.layout().len(),
-        }
-    }
 }
 
 /// The raw-file description of a `{"file": …}` volume, when it has one.

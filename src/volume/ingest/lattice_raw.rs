@@ -16,27 +16,6 @@ use super::sample::{self, DType, Endian, Scale};
 use crate::lattice::{Lattice, LatticeGrid, LatticeKind, LatticeLayout};
 use crate::volume::{LatticeVolume, VolumeError};
 
-/// A lattice volume held in memory; `bytes.len()` must be exactly
-/// cosets × n_x·n_y·n_z × sample size.
-pub fn parse_lattice_raw(
-    bytes: &[u8],
-    kind: LatticeKind,
-    dims_per_coset: [usize; 3],
-    dtype: DType,
-    endian: Endian,
-    spacing_a: f64,
-) -> Result<LatticeVolume, VolumeError> {
-    let count = sample::sample_count(dims_per_coset, kind.cosets().len())?;
-    let expected = count as u64 * dtype.size() as u64;
-    if bytes.len() as u64 != expected {
-        return Err(VolumeError::ByteCount {
-            expected,
-            got: bytes.len() as u64,
-        });
-    }
-    read_lattice_raw(bytes, kind, dims_per_coset, dtype, endian, spacing_a)
-}
-
 /// A lattice volume streamed from `reader`, which must hold exactly the samples of every
 /// coset (see the module doc for the layout).
 pub fn read_lattice_raw<R: Read>(

@@ -22,7 +22,7 @@ use std::fs::File;
 use std::io::{BufReader, Read};
 use std::path::Path;
 
-pub use lattice_raw::{layout_for, parse_lattice_raw, read_lattice_raw};
+pub use lattice_raw::{layout_for, read_lattice_raw};
 pub use nii::read_nifti;
 pub use nrrd::{parse_nrrd_header, read_nrrd, NrrdEncoding, NrrdHeader};
 pub use raw::{parse_raw, read_raw, RawSpec};

@@ -29,7 +29,7 @@ mod vec3;
 
 pub use marschner_lobb::MarschnerLobb;
 pub use phantom::{Phantom, PHANTOM_ELLIPSOIDS, PHANTOM_ISO};
-pub use sampling::{gradient_on_lattice, sample_on_cubic, sample_on_lattice};
+pub use sampling::{sample_on_cubic, sample_on_lattice};
 pub use spec::{Shape, SyntheticSpec, MAX_SAMPLES};
 pub use sphere::Sphere;
 pub use torus::Torus;

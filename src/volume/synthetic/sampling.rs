@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use super::SyntheticSpec;
-use crate::lattice::{Lattice, LatticeGrid, LatticeKind};
+use crate::lattice::{LatticeGrid, LatticeKind};
 use crate::volume::placement::place_with_density;
 use crate::volume::{CubicVolume, LatticeVolume, VolumeError};
 
@@ -22,21 +22,6 @@ pub fn sample_on_lattice(
         field.value(lattice.point_to_world(p)) as f32
     });
     Ok(LatticeVolume { lattice, grid })
-}
-
-/// The analytic gradient (world units) at the same points as `sample_on_lattice`.
-pub fn gradient_on_lattice(
-    spec: &SyntheticSpec,
-    kind: LatticeKind,
-    density: f64,
-) -> Result<(Lattice, LatticeGrid<[f32; 3]>), VolumeError> {
-    let placement = place_with_density(kind, density, [1.0; 3], spec.world_max())?;
-    let field = spec.field();
-    let lattice = placement.lattice;
-    let grid = LatticeGrid::from_fn(placement.layout, |p| {
-        field.gradient(lattice.point_to_world(p)).map(|g| g as f32)
-    });
-    Ok((lattice, grid))
 }
 
 /// The field on the cubic grid of `size`, spacing 1: sample (i, j, k) at world (i, j, k).
