@@ -36,10 +36,10 @@ impl Tolerance {
     };
 
     /// A small sphere (radius 3.7–5 samples) at ρ = 1 on any lattice, either estimator.
-    /// Coarse on purpose: the moment fit at that radius reaches 15° mean normal error and
-    /// 1.8 depth p95 on some directions (measured over the suite), and a 9×9 image's
-    /// silhouette is a few pixels, so these bounds catch gross failures (flipped
-    /// normals, holes, a misplaced surface), not accuracy, which the bench measures.
+    /// Coarse on purpose, since the moment fit on so small a sphere is rough on some
+    /// directions and a 9×9 image's silhouette is a few pixels: these bounds catch gross
+    /// failures (flipped normals, holes, a misplaced surface), not accuracy, which the
+    /// bench measures.
     pub const SMALL_SPHERE: Tolerance = Tolerance {
         hits: Hits::AtLeast(0.05),
         normal_mean_deg: 20.0,
@@ -53,8 +53,8 @@ impl Tolerance {
 }
 
 /// Steps a ray may take: `STEPS_PER_CUBE_SIDE` per cube side of the box diagonal (a
-/// line through the box visits about 1.2 points per cube side on BCC, 1.6 on FCC, 1.7 on
-/// CC; the walk a few more), plus `STEPS_SLACK` for the hit's refinement.
+/// line through the box visits under two points per cube side on every lattice, the walk
+/// a few more), plus `STEPS_SLACK` for the hit's refinement.
 pub const STEPS_PER_CUBE_SIDE: f64 = 8.0;
 pub const STEPS_SLACK: f64 = 64.0;
 

@@ -1,13 +1,15 @@
-//! The stress suite (`latticeray stress`, tests/stress_*.rs): scenes at the edges of
-//! what the pipeline accepts — rays along every face normal, cone vector and cone
+//! The stress suite (`latticeray stress`, and the stress tests of the test suite): scenes
+//! at the edges of what a job accepts — rays along every face normal, cone vector and cone
 //! boundary, grazing rays, eyes on lattice points, Voronoi faces, edges and vertices,
 //! inside the object, inside the box and far away, degenerate and extreme volumes, the
-//! smallest and largest images, fovs near 0° and 180°. Each case either renders (checked
-//! by [`check::check_output`]) or fails with a clear error; a panic is a failure.
+//! smallest and largest images, fovs near 0° and 180°. Every case runs through `job::run`
+//! and either renders sanely ([`check_output`]: no NaN or infinity, steps under
+//! [`step_bound`], hits and errors within its [`Tolerance`]) or fails with a one-line
+//! error naming the problem; a panic is a failure. Known limitations stay in the suite
+//! with their hits unbounded and say so in their names.
 //!
-//! Degenerate volumes (documented in the README): a cubic volume with an axis of one
-//! sample has a zero-thickness box. It is resampled like any other and renders nothing
-//! (no ray can cross a box of zero thickness); it is not an error.
+//! A cubic volume with an axis of one sample has a box of zero thickness: it is accepted,
+//! resampled like any other, and renders an empty frame (no ray can cross that box).
 
 mod camera;
 mod cases;
@@ -27,7 +29,7 @@ pub use check::{check_output, step_bound, Hits, Tolerance};
 pub enum Suite {
     /// The CI suite (well under a minute).
     Test,
-    /// Also the largest allowed image (MAX_IMAGE_SIDE², tens of seconds and ~0.5 GB).
+    /// Also the largest allowed image (MAX_IMAGE_SIDE², the one slow case).
     Full,
 }
 
