@@ -4,8 +4,8 @@
 /// The four weights of coefficients i−1, i, i+1, i+2 at position i + t, t ∈ [0, 1].
 #[inline]
 pub fn weights(t: f64) -> [f64; 4] {
-    // Multiplying by 1/6 instead of dividing: a division per weight was a fifth of the
-    // cost of a tap, and the results differ only in the last bit.
+    // Multiplying by 1/6 rather than dividing: a division costs far more than a product
+    // here, and the results differ only in the last bit.
     const SIXTH: f64 = 1.0 / 6.0;
     let s = 1.0 - t;
     let t2 = t * t;

@@ -4,10 +4,9 @@
 //! The causal initial value is the exact sum over one period of the mirrored line (no
 //! truncated horizon), the anticausal one the exact "in-place" closed form.
 //!
-//! The recursions run in f32 (filter coefficients computed in f64): measured on a 23×17×12
-//! volume of values in [0, 1000), the spline reproduces its samples to 4.5e-7 of the range
-//! in f32 against 2.2e-7 with f64 recursions, both far inside the 1e-5 asked for, and f32
-//! halves the scratch and doubles the SIMD width.
+//! The recursions run in f32 (filter coefficients computed in f64): the spline still
+//! reproduces its samples far inside the 1e-5 of the range asked for, and f32 halves the
+//! scratch and doubles the SIMD width.
 
 use rayon::prelude::*;
 
