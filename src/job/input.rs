@@ -34,12 +34,11 @@ impl VolumeInput {
         }
     }
 
-    /// Samples in the input.
-    pub fn samples(&self) -> usize {
+    /// The analytic volume, when the input is synthetic.
+    pub fn synthetic(&self) -> Option<&SyntheticSpec> {
         match self {
-            VolumeInput::Synthetic(s) => s.sample_count(),
-            VolumeInput::Cubic(v) => v.len(),
-            VolumeInput::Lattice(v) => v.grid.layout().len(),
+            VolumeInput::Synthetic(s) => Some(s),
+            _ => None,
         }
     }
 }
