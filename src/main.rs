@@ -42,7 +42,7 @@ enum Command {
         #[arg(long)]
         walk: bool,
     },
-    /// Render a scene (CONTRACT.md) to DIR/image.png, DIR/stats.json and the asked buffers.
+    /// Render a scene (README.md "Scenes") to DIR/image.png, DIR/stats.json and the buffers.
     Render {
         /// The scene JSON file.
         scene: PathBuf,
@@ -50,7 +50,7 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Run the HTTP service (CONTRACT.md "HTTP"); LATTICERAY_TOKEN, when set, is the
+    /// Run the HTTP service (docs/service.md); LATTICERAY_TOKEN, when set, is the
     /// bearer token every endpoint but /healthz asks for.
     Serve(latticeray::server::ServeArgs),
     /// Print the service's OpenAPI 3.1 document (committed as api/openapi.json).

@@ -151,7 +151,7 @@ pub fn scene() -> Schema {
         .unique_items(true)
         .description(Some("default [\"color\"]"));
     object(
-        "One render job (CONTRACT.md \"Scene\"). Unknown fields are errors naming the field.",
+        "One render job (README.md \"Scenes\"). Unknown fields are errors naming the field.",
         vec![
             ("volume", s(volume.into())),
             (
@@ -199,7 +199,7 @@ pub fn scene() -> Schema {
             (
                 "camera",
                 s(object(
-                    "CONTRACT.md camera",
+                    "The camera (README.md \"Scenes\")",
                     vec![
                         ("eye", s(vec3("ray origin"))),
                         ("target", s(vec3("looked at"))),

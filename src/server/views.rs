@@ -58,7 +58,7 @@ pub struct JobView {
     pub progress: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
-    /// stats.json (CONTRACT.md "Outputs"), once succeeded.
+    /// stats.json (README.md "Outputs"), once succeeded.
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<Object>)]
     pub stats: Option<serde_json::Value>,

@@ -114,7 +114,7 @@ fn accepted(view: JobView) -> Response {
     params(("Idempotency-Key" = Option<String>, Header,
         description = "A repeated key returns the first job submitted with it.")),
     request_body(content = Object, content_type = "application/json",
-        description = "A scene (CONTRACT.md \"Scene\"); `volume` is a volume id or \
+        description = "A scene (README.md \"Scenes\"); `volume` is a volume id or \
                        {\"synthetic\": {…}}. Unknown fields are errors naming the field."),
     responses(
         (status = 202, description = "Queued; Location is the job.", body = JobView),
@@ -386,7 +386,7 @@ pub async fn job_normal(
     result_file(state, id, NORMAL_FILE, "normal", "application/octet-stream").await
 }
 
-/// stats.json (CONTRACT.md "Outputs"): timings, cached stages, skipped stages, counts,
+/// stats.json (README.md "Outputs"): timings, cached stages, skipped stages, counts,
 /// errors against the analytic truth for synthetic volumes.
 #[utoipa::path(get, path = "/v1/jobs/{id}/stats", tag = "jobs",
     params(("id" = String, Path, description = "Job id `job_…`.")),

@@ -237,7 +237,7 @@ pub fn parse_synthetic(text: &str) -> Result<SyntheticSpec, ApiError> {
 /// job renders it).
 #[utoipa::path(post, path = "/v1/volumes/synthetic", tag = "volumes",
     request_body(content = Object, content_type = "application/json",
-        description = "A synthetic object (CONTRACT.md \"Synthetic volumes\"), e.g. \
+        description = "A synthetic object (README.md \"Scenes\"), e.g. \
                        {\"kind\": \"sphere\", \"size\": [64, 64, 64], \"radius\": 20}."),
     responses(
         (status = 201, description = "Stored (or already stored).", body = VolumeView),
