@@ -2,8 +2,9 @@
 //! normals A, B, C of the three Voronoi faces that meet at one vertex, and any direction in
 //! it is d = a·A + b·B + c·C with a, b, c ≥ 0. CC has 8 cones, BCC 24, FCC 20.
 
-use super::LatticeKind;
 use crate::geometry::{add_i, cross, dot};
+
+use super::LatticeKind;
 
 /// One direction cone: an id in 0..cone_count and its three step vectors (face neighbours).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -4,10 +4,11 @@
 //! coefficients): a three-way DDA in the cone's skewed basis. The inner loop is one
 //! three-way comparison and one addition per step.
 
+use crate::geometry::{add_i, sub, sub_i};
+
 use super::cone::{decompose, decompose_integer, Cone};
 use super::placement::{check_finite, check_range, nearest};
 use super::{LatticeError, LatticeKind, TracePoint};
-use crate::geometry::{add_i, sub, sub_i};
 
 /// The stepping rule shared by both forms of the line: three keys (the parameter of the
 /// next step along each cone vector) and their increments. Picks the smallest key, ties to

@@ -1,5 +1,7 @@
 //! World ↔ lattice mapping and the nearest lattice point (the Voronoi cell holding a point).
 
+use crate::geometry::sub;
+
 use super::{LatticeError, LatticeKind};
 
 /// Coordinates beyond this many lattice units are refused: past it an f64 no longer
@@ -128,7 +130,7 @@ pub fn nearest(kind: LatticeKind, x: [f64; 3]) -> [i64; 3] {
             // sub-grids is the same as comparing the two rounded points' distances.
             let f = x.map(f64::floor);
             let odd_floor = f.map(|c| (c as i64) & 1);
-            let frac = [0, 1, 2].map(|a| x[a] - f[a]);
+            let frac = sub(x, f);
             let err = |a: usize, parity: i64| {
                 if odd_floor[a] == parity {
                     frac[a]

@@ -4,8 +4,9 @@
 //! stored one after another in the order of `LatticeKind::cosets`, so a grid of `T`
 //! costs exactly `size_of::<T>()` bytes per sample (4 bytes for f32) plus a few words.
 
-use super::{LatticeError, LatticeKind};
 use crate::geometry::add_i;
+
+use super::{LatticeError, LatticeKind};
 
 /// One cubic sub-grid: points first + stride·(i, j, k), i < dims[0], …
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

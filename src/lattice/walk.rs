@@ -4,9 +4,10 @@
 //! so they are picked once per ray; each step moves to a face neighbour with n·d > 0, so
 //! p·d grows strictly and no cell repeats.
 
+use crate::geometry::{add_i, dot_i, dot_if};
+
 use super::line::{ray_start, RaySpan, RayStart};
 use super::{LatticeError, LatticeKind, TracePoint};
-use crate::geometry::{add_i, dot_i, dot_if};
 
 /// At most 7 faces of a BCC cell face forwards (6 for FCC, 3 for CC).
 const MAX_FORWARD: usize = 7;

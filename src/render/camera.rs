@@ -10,8 +10,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::RenderError;
 use crate::geometry::{add, at, cross, dot, is_finite, length, normalize, scale, sub};
+
+use super::RenderError;
 
 /// Field of view used when a perspective camera gives none (the contract's example).
 pub const DEFAULT_FOV_DEG: f64 = 30.0;

@@ -8,6 +8,7 @@
 
 use rayon::prelude::*;
 
+use crate::geometry::{add, scale};
 use crate::lattice::Tracer;
 use crate::surface::{HitFinder, Surface, SurfaceHit, TraceResult};
 
@@ -188,7 +189,7 @@ impl Caster<'_> {
                 if !self.opts.shadows {
                     return 1.0;
                 }
-                let o = [0, 1, 2].map(|a| hit.point[a] + hit.normal[a] * self.shadow_offset);
+                let o = add(hit.point, scale(hit.normal, self.shadow_offset));
                 match self.trace(o, light.direction, tally) {
                     Ok(Some(_)) => 0.0,
                     Ok(None) => 1.0,

@@ -10,8 +10,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::RenderError;
 use crate::geometry::{add, dot, is_finite, normalize, scale};
+
+use super::RenderError;
 
 /// Most lights a scene may have.
 pub const MAX_LIGHTS: usize = 8;

@@ -9,11 +9,12 @@
 //! the normal come from the coefficients, and neither the image nor the buffers show the
 //! facets of the Voronoi cells.
 
-use super::{LocalModel, Surface};
 use crate::geometry::{at, dot, scale, sub};
 use crate::lattice::{
     clip_ray_to_box_inverse, nearest, CellWalk, DiscreteLine, LatticeError, TracePoint, Tracer,
 };
+
+use super::{LocalModel, Surface};
 
 /// How far (cube sides) from a visited cell's centre its model's root is looked for: a
 /// little past the 2.1 the model was fitted over, so the first band cell a ray meets

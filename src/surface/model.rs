@@ -309,6 +309,7 @@ impl ModelFit {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::at;
 
     #[test]
     fn along_is_the_model_on_the_line() {
@@ -318,7 +319,7 @@ mod tests {
         let (w, d) = ([0.2, -0.5, 0.4], [0.6, -0.3, 0.74]);
         let [a, b, c] = m.along(w, d);
         for s in [-1.5, -0.2, 0.0, 0.7, 2.0] {
-            let p = [0, 1, 2].map(|k| w[k] + s * d[k]);
+            let p = at(w, d, s);
             let direct = m.value(p);
             assert!((a * s * s + b * s + c - direct).abs() < 1e-9, "s {s}");
         }

@@ -18,7 +18,7 @@
 //! ½ + ½·tanh(s/w), w = `edge_width` (1 world unit by default, the width of the synthetic
 //! volumes' edges and about that of a CT edge after resampling).
 
-use crate::geometry::{dot, length};
+use crate::geometry::{add_i, dot, length};
 use crate::lattice::{Lattice, LatticeGrid, StorageWindow};
 
 use super::estimator::Estimate;
@@ -272,7 +272,7 @@ impl MomentWindow<'_> {
             Some(indices) => moments_of(indices.map(|i| data[i] as f64), &op.bases),
             _ => {
                 let at = |tap: &Tap| {
-                    let q = [0, 1, 2].map(|a| p[a] + tap.offset[a]);
+                    let q = add_i(p, tap.offset);
                     layout.index(q).map(|i| data[i] as f64)
                 };
                 let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);

@@ -5,6 +5,8 @@
 //! Gaps between occupied blocks are traced through: restarting the tracer after each gap
 //! costs more than the few lattice steps it would save.
 
+use crate::geometry::at;
+
 use super::band::{unpack, SurfaceBand};
 
 /// Side of a block, in cube sides: 2 leaves a thinner occupied shell to trace through than
@@ -137,7 +139,7 @@ impl Occupancy {
             return None;
         }
         // Amanatides–Woo over the blocks.
-        let x = [0, 1, 2].map(|a| o[a] + ta * d[a]);
+        let x = at(o, d, ta);
         let mut idx = [0i64; 3];
         let mut step = [0i64; 3];
         let mut t_next = [f64::INFINITY; 3];

@@ -12,9 +12,10 @@
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
+use crate::geometry::{at, dot, length};
+
 use super::ray::{clip_to_box, closing_hit, first_crossing_curved, surface_hit};
 use super::{AnalyticField, Hit};
-use crate::geometry::{at, dot, length};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MarschnerLobb {

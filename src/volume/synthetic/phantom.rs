@@ -25,10 +25,11 @@
 //! is bracketed with steps of ¼ of the smaller of w and the thinnest semi-axis, then
 //! bisected to adjacent floats.
 
+use crate::geometry::{at, length};
+
 use super::profile::{edge, edge_slope, EDGE_CUTOFF, EDGE_WIDTH};
 use super::ray::{clip_to_box, closing_hit, first_crossing, surface_hit};
 use super::{AnalyticField, Hit};
-use crate::geometry::{at, length};
 
 /// One ellipsoid of the phantom, in the normalised cube [−1, 1]³.
 #[derive(Debug, Clone, Copy, PartialEq)]

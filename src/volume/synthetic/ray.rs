@@ -2,8 +2,9 @@
 //! object), building hits, and the bracketing march + bisection used where no closed form
 //! exists.
 
-use super::{AnalyticField, Hit};
 use crate::geometry::{at, normalize, scale};
+
+use super::{AnalyticField, Hit};
 
 /// The part [t0, t1] of a ray inside the world box and inside [t_min, t_max], and the
 /// outward normal of the box face through which the ray entered at t0 (None when the ray

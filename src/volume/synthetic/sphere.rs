@@ -2,10 +2,11 @@
 //! |x − c| ≤ radius; at any iso it is the ball of radius radius − φ⁻¹(iso), so the ray
 //! intersection is closed form at every iso.
 
+use crate::geometry::{dot, length, normalize, scale, sub};
+
 use super::profile::{edge, edge_offset, edge_slope};
 use super::ray::{clip_to_box, closing_hit, surface_hit};
 use super::{AnalyticField, Hit};
-use crate::geometry::{dot, length, normalize, scale, sub};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sphere {

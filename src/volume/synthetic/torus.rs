@@ -8,11 +8,12 @@
 //! first piece whose end is inside is bisected on the exact distance d − r to adjacent
 //! floats. No closed-form quartic formula, so no catastrophic cancellation.
 
+use crate::geometry::{at, dot, length, normalize, scale, sub};
+
 use super::poly::quartic_monotone_breaks;
 use super::profile::{edge, edge_offset, edge_slope};
 use super::ray::{bisect, clip_to_box, closing_hit, surface_hit};
 use super::{AnalyticField, Hit};
-use crate::geometry::{at, dot, length, normalize, scale, sub};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Torus {
