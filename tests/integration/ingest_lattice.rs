@@ -1,8 +1,6 @@
 //! Lattice files: cosets one after another, each an x-fastest n_x × n_y × n_z grid.
 
-mod ingest_support;
-
-use ingest_support::*;
+use crate::support::ingest::*;
 use latticeray::lattice::LatticeKind;
 use latticeray::volume::ingest::{layout_for, parse_lattice_raw, read_lattice_raw, DType, Endian};
 use latticeray::volume::VolumeError;

@@ -1,9 +1,7 @@
 //! NIfTI-1 (.nii, .nii.gz): files written here by hand, byte by byte, from the NIfTI-1
 //! header layout; round trips of every supported type and byte order, and bad headers.
 
-mod ingest_support;
-
-use ingest_support::*;
+use crate::support::ingest::*;
 use latticeray::volume::ingest::{load_path, parse_bytes, read_nifti, DType, Endian};
 use latticeray::volume::VolumeError;
 use proptest::prelude::*;

@@ -1,9 +1,7 @@
 //! NRRD (.nrrd): raw and gzip round trips of every type and byte order, the header
 //! fields, and every bad header.
 
-mod ingest_support;
-
-use ingest_support::*;
+use crate::support::ingest::*;
 use latticeray::volume::ingest::{
     load_path, parse_bytes, parse_nrrd_header, read_nrrd, DType, Endian, NrrdEncoding,
 };

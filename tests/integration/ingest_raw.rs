@@ -1,10 +1,8 @@
 //! Raw volumes: round trips of every type and byte order, and every bad input.
 
-mod ingest_support;
-
 use std::io::Read;
 
-use ingest_support::*;
+use crate::support::ingest::*;
 use latticeray::volume::ingest::{
     load_path, parse_bytes, parse_raw, read_raw, DType, Endian, RawSpec,
 };

@@ -1,8 +1,6 @@
 //! Direction cones (paper, section 5) and the nearest lattice point.
 
-mod common;
-
-use common::*;
+use crate::support::lattice::*;
 use latticeray::lattice::{decompose, in_cone_basis, nearest, Cone, LatticeKind};
 use proptest::prelude::*;
 use std::collections::BTreeMap;

@@ -2,9 +2,7 @@
 //! subnormal components, origins on faces, edges and vertices, far away and negative,
 //! and invalid input that must be an error rather than a panic or an endless loop.
 
-mod common;
-
-use common::*;
+use crate::support::lattice::*;
 use latticeray::lattice::{
     decompose, trace_segment, CellWalk, DiscreteLine, Lattice, LatticeError, LatticeKind,
     TracePoint, Tracer, MAX_COORD,

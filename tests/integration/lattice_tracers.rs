@@ -1,9 +1,7 @@
 //! The paper's discrete line and the exact cell walk: connectivity, closeness, end points,
 //! and agreement of the walk with a brute-force reference.
 
-mod common;
-
-use common::*;
+use crate::support::lattice::*;
 use latticeray::lattice::{
     decompose_integer, nearest, trace_segment, CellWalk, DiscreteLine, LatticeKind, SegmentLine,
     TracePoint, Tracer,
@@ -145,7 +143,7 @@ fn trace_segment_uses_the_paper_line_or_the_walk() {
 }
 
 /// Measures the closeness figures quoted in `segment_bound` and `ray_bound`:
-/// `cargo test --test lattice_tracers -- --ignored --nocapture`.
+/// `cargo test --test integration measure_closeness_bounds -- --ignored --nocapture`.
 #[test]
 #[ignore = "measurement, prints the figures behind the bounds"]
 fn measure_closeness_bounds() {

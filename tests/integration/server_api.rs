@@ -1,12 +1,10 @@
 //! The HTTP service over real HTTP on 127.0.0.1, server in-process: the whole flow, the
 //! stage cache, cancellation, concurrency and every kind of bad input.
 
-mod server_support;
-
 use std::time::Duration;
 
+use crate::support::server::*;
 use serde_json::{json, Value};
-use server_support::*;
 
 /// A 24³ u8 volume: 200 inside a ball of radius 8 around the centre, 0 outside.
 fn raw_sphere() -> Vec<u8> {

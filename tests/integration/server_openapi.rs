@@ -14,7 +14,7 @@ fn committed_openapi_matches_the_code() {
         committed == generated,
         "api/openapi.json differs from what the code generates; regenerate it with \
          `cargo run -- openapi > api/openapi.json` (or LATTICERAY_WRITE_OPENAPI=1 cargo test \
-         --test server_openapi)"
+         --test integration server_openapi)"
     );
     let doc: serde_json::Value = serde_json::from_str(&generated).expect("JSON");
     assert!(doc["openapi"]

@@ -2,15 +2,13 @@
 //! same --data it still has every volume and job, finished results stay, and the
 //! interrupted job runs to the end.
 
-mod server_support;
-
 use std::net::{SocketAddr, TcpListener};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use crate::support::server::*;
 use serde_json::json;
-use server_support::*;
 
 fn free_port() -> SocketAddr {
     let l = TcpListener::bind("127.0.0.1:0").expect("bind");

@@ -1,6 +1,5 @@
 //! Helpers shared by the ingest tests: sample values of every type, their bytes, gzip and
 //! scratch files.
-#![allow(dead_code)] // each test crate uses a different part
 
 use std::io::Write;
 use std::path::PathBuf;

@@ -1,5 +1,4 @@
 //! Reference computations shared by the lattice tests: brute force, no cleverness.
-#![allow(dead_code)]
 
 use latticeray::lattice::LatticeKind;
 

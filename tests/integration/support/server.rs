@@ -1,6 +1,5 @@
 //! Shared by the server tests: a small HTTP/1.1 client over TcpStream (nothing to compile
 //! beyond std), a server started in-process on its own tokio runtime, and scene helpers.
-#![allow(dead_code)]
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};

@@ -1,0 +1,5 @@
+//! Helpers shared by several test modules.
+
+pub mod ingest;
+pub mod lattice;
+pub mod server;
