@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 use serde_json::{json, Value};
 
+use crate::job::truth::FrameErrors;
 use crate::job::{load_volume, run, Scene, VolumeInput};
 use crate::lattice::LatticeKind;
 use crate::volume::CubicVolume;
@@ -63,11 +64,17 @@ impl StressCase {
         }
     }
 
-    /// Ok when the case gave what it expects; else what went wrong.
-    pub fn run(&self) -> Result<(), String> {
+    /// What the case must give.
+    pub fn expect(&self) -> &Expect {
+        &self.expect
+    }
+
+    /// Ok when the case gave what it expects, with the frame's errors against the analytic
+    /// truth where it has one; else what went wrong.
+    pub fn run(&self) -> Result<Option<FrameErrors>, String> {
         match (self.render(), &self.expect) {
-            (Ok(problems), Expect::Render(_)) if problems.is_empty() => Ok(()),
-            (Ok(problems), Expect::Render(_)) => Err(problems.join("; ")),
+            (Ok((problems, errors)), Expect::Render(_)) if problems.is_empty() => Ok(errors),
+            (Ok((problems, _)), Expect::Render(_)) => Err(problems.join("; ")),
             (Ok(_), Expect::Error(words)) => {
                 Err(format!("rendered, expected an error mentioning {words:?}"))
             }
@@ -76,7 +83,7 @@ impl StressCase {
                 let clear = !msg.contains('\n') && !msg.is_empty();
                 let names_it = words.iter().all(|w| lower.contains(&w.to_lowercase()));
                 if clear && names_it {
-                    Ok(())
+                    Ok(None)
                 } else {
                     Err(format!("error {msg:?} does not clearly mention {words:?}"))
                 }
@@ -85,8 +92,9 @@ impl StressCase {
         }
     }
 
-    /// The job's problems against the tolerance, or its error message.
-    fn render(&self) -> Result<Vec<String>, String> {
+    /// The job's problems against the tolerance and its errors against the truth, or its
+    /// error message.
+    fn render(&self) -> Result<(Vec<String>, Option<FrameErrors>), String> {
         let scene = Scene::from_json(&self.scene.to_string()).map_err(|e| e.to_string())?;
         let input = match &self.volume {
             Some(v) => VolumeInput::Cubic(Arc::clone(v)),
@@ -97,7 +105,7 @@ impl StressCase {
             Expect::Render(t) => *t,
             Expect::Error(_) => Tolerance::LOOSE,
         };
-        Ok(check_output(&output, &input, &tol))
+        Ok((check_output(&output, &input, &tol), output.stats.errors))
     }
 }
 

@@ -1,6 +1,6 @@
-//! The stress suite (`latticeray stress`, tests/stress_*.rs): scenes at the edges of
-//! what the pipeline accepts — rays along every face normal, cone vector and cone
-//! boundary, grazing rays, eyes on lattice points, Voronoi faces, edges and vertices,
+//! The stress suite (`latticeray stress`, tests/integration/stress_suite.rs): scenes at
+//! the edges of what the pipeline accepts — rays along every face normal, cone vector and
+//! cone boundary, grazing rays, eyes on lattice points, Voronoi faces, edges and vertices,
 //! inside the object, inside the box and far away, degenerate and extreme volumes, the
 //! smallest and largest images, fovs near 0° and 180°. Each case either renders (checked
 //! by [`check::check_output`]) or fails with a clear error; a panic is a failure.
@@ -18,6 +18,8 @@ mod volumes;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Instant;
+
+use crate::job::truth::FrameErrors;
 
 pub use cases::{Expect, StressCase};
 pub use check::{check_output, step_bound, Hits, Tolerance};
@@ -49,6 +51,8 @@ pub struct Outcome {
     pub name: String,
     /// None: passed.
     pub problem: Option<String>,
+    /// A passed render's errors against the analytic truth, where it has one.
+    pub errors: Option<FrameErrors>,
     pub ms: f64,
 }
 
@@ -56,22 +60,26 @@ pub struct Outcome {
 pub fn run_case(case: &StressCase) -> Outcome {
     let t = Instant::now();
     let result = catch_unwind(AssertUnwindSafe(|| case.run()));
-    let problem = match result {
-        Ok(Ok(())) => None,
-        Ok(Err(p)) => Some(p),
-        Err(panic) => Some(format!(
-            "panicked: {}",
-            panic
-                .downcast_ref::<String>()
-                .map(String::as_str)
-                .or_else(|| panic.downcast_ref::<&str>().copied())
-                .unwrap_or("(no message)")
-        )),
+    let (problem, errors) = match result {
+        Ok(Ok(errors)) => (None, errors),
+        Ok(Err(p)) => (Some(p), None),
+        Err(panic) => (
+            Some(format!(
+                "panicked: {}",
+                panic
+                    .downcast_ref::<String>()
+                    .map(String::as_str)
+                    .or_else(|| panic.downcast_ref::<&str>().copied())
+                    .unwrap_or("(no message)")
+            )),
+            None,
+        ),
     };
     Outcome {
         group: case.group,
         name: case.name.clone(),
         problem,
+        errors,
         ms: t.elapsed().as_secs_f64() * 1e3,
     }
 }
