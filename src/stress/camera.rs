@@ -14,6 +14,13 @@ use super::Suite;
 const GROUP: &str = "camera";
 const N: usize = 12;
 const C: f64 = (N - 1) as f64 / 2.0;
+/// About twice the group's worst figures, which tests/integration/stress_suite.rs prints.
+const TOLERANCE: Tolerance = Tolerance {
+    hits: Hits::AtLeast(0.05),
+    normal_mean_deg: 5.0,
+    silhouette: 0.008,
+    depth_p95: 0.8,
+};
 
 fn sphere(camera: Value, image: [u32; 2]) -> Value {
     sphere_scene(
@@ -108,10 +115,7 @@ fn fov_and_size_cases() -> Vec<StressCase> {
         } else {
             Hits::Any
         };
-        let tol = Tolerance {
-            hits,
-            ..Tolerance::SMALL_SPHERE
-        };
+        let tol = Tolerance { hits, ..TOLERANCE };
         out.push(StressCase::scene(
             GROUP,
             format!("fov {fov}°"),
@@ -133,7 +137,7 @@ fn fov_and_size_cases() -> Vec<StressCase> {
                 json!({"eye": eye, "target": target}),
                 [1, 1],
             ),
-            Expect::Render(Tolerance::SMALL_SPHERE.with_hits(Hits::AtLeast(1.0))),
+            Expect::Render(TOLERANCE.with_hits(Hits::AtLeast(1.0))),
         ));
     }
     // Orthographic, the long side spanning 2.5 radii: the sphere crosses the strip.
@@ -149,7 +153,7 @@ fn fov_and_size_cases() -> Vec<StressCase> {
             GROUP,
             format!("{}×{} image", image[0], image[1]),
             sphere(camera, image),
-            Expect::Render(Tolerance::SMALL_SPHERE.with_hits(Hits::AtLeast(0.05))),
+            Expect::Render(TOLERANCE.with_hits(Hits::AtLeast(0.05))),
         ));
     }
     out

@@ -35,18 +35,6 @@ impl Tolerance {
         depth_p95: f64::INFINITY,
     };
 
-    /// A small sphere (radius 3.7–5 samples) at ρ = 1 on any lattice, either estimator.
-    /// Coarse on purpose: the moment fit at that radius reaches 15° mean normal error and
-    /// 1.8 depth p95 on some directions (measured over the suite), and a 9×9 image's
-    /// silhouette is a few pixels, so these bounds catch gross failures (flipped
-    /// normals, holes, a misplaced surface), not accuracy, which the bench measures.
-    pub const SMALL_SPHERE: Tolerance = Tolerance {
-        hits: Hits::AtLeast(0.05),
-        normal_mean_deg: 20.0,
-        silhouette: 0.35,
-        depth_p95: 2.5,
-    };
-
     pub fn with_hits(self, hits: Hits) -> Tolerance {
         Tolerance { hits, ..self }
     }

@@ -11,6 +11,14 @@ use super::check::{Hits, Tolerance};
 
 const GROUP: &str = "eyes";
 const N: usize = 16;
+/// About twice the group's worst figures (an eye on a cell edge or the box corner sees the
+/// sphere at 12×12 pixels through a 70° fov), which tests/integration/stress_suite.rs prints.
+const TOLERANCE: Tolerance = Tolerance {
+    hits: Hits::AtLeast(0.05),
+    normal_mean_deg: 12.0,
+    silhouette: 0.35,
+    depth_p95: 2.5,
+};
 
 /// Offsets from a lattice point (lattice units) to special points of its Voronoi cell.
 /// CC (unit a): the cube. BCC (unit a/2): the truncated octahedron with square faces
@@ -84,7 +92,7 @@ fn lattice_eye_cases() -> Vec<StressCase> {
                 GROUP,
                 format!("{kind} eye on a {what} {eye:?}"),
                 sphere_scene(kind, "moments", N, camera, [12, 12]),
-                Expect::Render(Tolerance::SMALL_SPHERE),
+                Expect::Render(TOLERANCE),
             ));
         }
     }
@@ -138,7 +146,7 @@ fn inside_and_far_cases() -> Vec<StressCase> {
                 json!({"eye": far_eye, "target": [c, c, c], "fov_deg": far_fov}),
                 [16, 16],
             ),
-            Expect::Render(Tolerance::SMALL_SPHERE.with_hits(Hits::AtLeast(0.2))),
+            Expect::Render(TOLERANCE.with_hits(Hits::AtLeast(0.2))),
         ));
     }
     out

@@ -16,6 +16,14 @@ use super::check::{Hits, Tolerance};
 const GROUP: &str = "rays";
 /// The sphere's volume side: radius 11/3 samples, big enough to be well estimated.
 const N: usize = 12;
+/// About twice the group's worst figures (the moment fit on a few cone directions; a 9×9
+/// image's silhouette is a few pixels), which tests/integration/stress_suite.rs prints.
+const TOLERANCE: Tolerance = Tolerance {
+    hits: Hits::AtLeast(0.05),
+    normal_mean_deg: 16.0,
+    silhouette: 0.1,
+    depth_p95: 2.0,
+};
 
 fn add(a: [i64; 3], b: [i64; 3]) -> [i64; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
@@ -80,7 +88,7 @@ fn direction_cases() -> Vec<StressCase> {
                     GROUP,
                     format!("{kind} {what} {d:?} {proj} {estimator}"),
                     scene,
-                    Expect::Render(Tolerance::SMALL_SPHERE),
+                    Expect::Render(TOLERANCE),
                 ));
             }
         }

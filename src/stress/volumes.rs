@@ -163,7 +163,7 @@ fn everything_object_cases() -> Vec<StressCase> {
                 Expect::Render(Tolerance {
                     hits: Hits::AtLeast(0.2),
                     normal_mean_deg: 10.0,
-                    silhouette: 0.25,
+                    silhouette: 0.15,
                     depth_p95: 2.0,
                 }),
             )
