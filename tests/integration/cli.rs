@@ -125,7 +125,13 @@ fn render_writes_the_asked_outputs() {
     assert!(String::from_utf8_lossy(&normal[..128]).contains("'shape': (30, 40, 3)"));
     let stats: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out_dir.join("stats.json")).unwrap()).unwrap();
-    assert!(stats["errors"]["silhouette_mismatch"].as_f64().unwrap() < 0.05);
+    let silhouette = stats["errors"]["silhouette_mismatch"].as_f64().unwrap();
+    let compared = stats["errors"]["compared_pixels"].as_f64().unwrap();
+    let mismatched = (silhouette * compared / (1.0 - silhouette)).round();
+    println!(
+        "cli render of a sphere r=10 in 32³, 40×30: {mismatched} of {compared} pixels mismatched"
+    );
+    assert!(compared > 100.0 && mismatched <= 2.0, "{}", stats["errors"]);
     // A bad scene: one line naming the field.
     std::fs::write(&scene, r#"{"volume": "vol_x", "camera": {"eye": [1,2,3], "target": [0,0,0], "fovv": 3}, "image": {"width": 4, "height": 4}}"#).unwrap();
     let bad = latticeray(&[

@@ -1,6 +1,8 @@
-//! The renderer against analytic truth: the contract's camera vectors, the sphere
-//! goal on every lattice with both tracers, the torus and Marschner–Lobb, and determinism.
+//! The renderer against analytic truth: the contract's camera vectors, the sphere on every
+//! lattice with both tracers, the torus and Marschner–Lobb, and determinism. The bounds
+//! are regression bounds, about 2–3× the figures each test prints.
 
+use latticeray::job::truth::FrameErrors;
 use latticeray::job::{load_volume, run, JobOutput, Scene};
 use serde_json::{json, Value};
 
@@ -8,6 +10,27 @@ fn render(scene: Value) -> JobOutput {
     let scene = Scene::from_json(&scene.to_string()).unwrap();
     let input = load_volume(&scene.volume).unwrap();
     run(&scene, &input, &|_| true).unwrap()
+}
+
+/// Upper bounds on a frame's errors against the truth: silhouette mismatch as a fraction,
+/// normal mean and p95 in degrees, depth p95 in world units.
+#[derive(Debug)]
+struct Bounds {
+    silhouette: f64,
+    normal_mean: f64,
+    normal_p95: f64,
+    depth_p95: f64,
+}
+
+fn assert_within(what: &str, e: &FrameErrors, b: &Bounds) {
+    assert!(e.compared_pixels > 1000, "{what}: {e:?}");
+    assert!(
+        e.silhouette_mismatch <= b.silhouette
+            && e.normal_mean_deg <= b.normal_mean
+            && e.normal_p95_deg <= b.normal_p95
+            && e.depth_p95 <= b.depth_p95,
+        "{what}: {e:?} over {b:?}"
+    );
 }
 
 fn sphere_scene(kind: &str, tracer: &str, size: u32) -> Value {
@@ -30,6 +53,7 @@ fn camera_vectors_agree_with_the_analytic_hits() {
     let text = std::fs::read_to_string(path)
         .expect("tests/data/camera_vectors.json (a copy of shared/camera_vectors.json)");
     let doc: Value = serde_json::from_str(&text).unwrap();
+    let (mut worst_depth, mut worst_deg) = (0.0f64, 0.0f64);
     for case in doc["scenes"].as_array().unwrap() {
         let mut scene = case["scene"].clone();
         scene["outputs"] = json!(["color", "depth", "normal"]);
@@ -46,11 +70,9 @@ fn camera_vectors_agree_with_the_analytic_hits() {
             match px["depth"].as_f64() {
                 None => assert!(depth[k].is_infinite(), "pixel {i},{j}: hit at {}", depth[k]),
                 Some(d) => {
-                    assert!(
-                        (depth[k] as f64 - d).abs() < 0.05,
-                        "pixel {i},{j}: {} vs {d}",
-                        depth[k]
-                    );
+                    let depth_error = (depth[k] as f64 - d).abs();
+                    worst_depth = worst_depth.max(depth_error);
+                    assert!(depth_error < 0.02, "pixel {i},{j}: {} vs {d}", depth[k]);
                     let n: Vec<f64> = px["normal"]
                         .as_array()
                         .unwrap()
@@ -58,14 +80,14 @@ fn camera_vectors_agree_with_the_analytic_hits() {
                         .map(|v| v.as_f64().unwrap())
                         .collect();
                     let cos: f64 = (0..3).map(|a| n[a] * normal[k][a] as f64).sum();
-                    assert!(
-                        cos.clamp(-1.0, 1.0).acos().to_degrees() < 1.0,
-                        "pixel {i},{j}"
-                    );
+                    let deg = cos.clamp(-1.0, 1.0).acos().to_degrees();
+                    worst_deg = worst_deg.max(deg);
+                    assert!(deg < 0.3, "pixel {i},{j}: normal {deg}° off");
                 }
             }
         }
     }
+    println!("camera vectors: worst depth error {worst_depth:.5}, worst normal {worst_deg:.4}°");
 }
 
 #[test]
@@ -73,13 +95,39 @@ fn sphere_meets_the_goal_on_bcc_with_the_paper_line() {
     let out = render(sphere_scene("bcc", "line", 256));
     let e = out.stats.errors.unwrap();
     println!("sphere r=20 64³ BCC ρ1 gradient line 256²: {e:?}");
-    assert!(e.silhouette_mismatch <= 0.01, "{e:?}");
-    assert!(e.normal_mean_deg <= 0.5 && e.normal_p95_deg <= 1.5, "{e:?}");
-    assert!(e.depth_p95 <= 0.05, "{e:?}");
+    // The silhouette bound is 5 of the ~12,300 pixels.
+    let bounds = Bounds {
+        silhouette: 0.0004,
+        normal_mean: 0.1,
+        normal_p95: 0.2,
+        depth_p95: 0.02,
+    };
+    assert_within("sphere BCC 256²", &e, &bounds);
 }
 
 #[test]
 fn every_lattice_and_tracer_renders_the_sphere_accurately() {
+    // BCC and FCC match the silhouette exactly: their bound is 2 of the ~3,070 pixels.
+    let bounds = |kind| match kind {
+        "cc" => Bounds {
+            silhouette: 0.008,
+            normal_mean: 0.15,
+            normal_p95: 0.3,
+            depth_p95: 0.015,
+        },
+        "bcc" => Bounds {
+            silhouette: 0.0007,
+            normal_mean: 0.1,
+            normal_p95: 0.2,
+            depth_p95: 0.015,
+        },
+        _ => Bounds {
+            silhouette: 0.0007,
+            normal_mean: 0.08,
+            normal_p95: 0.15,
+            depth_p95: 0.015,
+        },
+    };
     for kind in ["cc", "bcc", "fcc"] {
         for tracer in ["line", "walk"] {
             let out = render(sphere_scene(kind, tracer, 128));
@@ -88,11 +136,7 @@ fn every_lattice_and_tracer_renders_the_sphere_accurately() {
                 "sphere {kind} {tracer} 128²: {e:?}, steps/ray {:?}",
                 out.stats.steps_per_ray
             );
-            assert!(e.silhouette_mismatch <= 0.01, "{kind} {tracer}: {e:?}");
-            assert!(
-                e.normal_p95_deg <= 0.5 && e.depth_p95 <= 0.02,
-                "{kind} {tracer}: {e:?}"
-            );
+            assert_within(&format!("sphere {kind} {tracer}"), &e, &bounds(kind));
         }
     }
 }
@@ -108,10 +152,14 @@ fn torus_and_marschner_lobb_figures() {
         }));
         let e = torus.stats.errors.unwrap();
         println!("torus {kind}: {e:?}");
-        assert!(
-            e.silhouette_mismatch <= 0.03 && e.normal_p95_deg <= 3.0,
-            "{kind}: {e:?}"
-        );
+        // The silhouette bounds are 7 (CC) and 2 (BCC) of the ~2,390 pixels.
+        let bounds = Bounds {
+            silhouette: if kind == "cc" { 0.003 } else { 0.001 },
+            normal_mean: 0.3,
+            normal_p95: 0.6,
+            depth_p95: 0.025,
+        };
+        assert_within(&format!("torus {kind}"), &e, &bounds);
         // 41³ cubic samples; the BCC lattice at ρ = 1 has the same count.
         let ml = render(json!({
             "volume": {"synthetic": {"kind": "marschner_lobb", "size": [41, 41, 41]}},
@@ -121,7 +169,23 @@ fn torus_and_marschner_lobb_figures() {
         }));
         let e = ml.stats.errors.unwrap();
         println!("marschner-lobb 41³ {kind}: {e:?}");
-        assert!(e.compared_pixels > 1000, "{kind}: {e:?}");
+        // The signal lies just below the samples' Nyquist rate, so its errors are large and
+        // their bounds only about 1.5–2× the figures.
+        let bounds = match kind {
+            "cc" => Bounds {
+                silhouette: 0.15,
+                normal_mean: 40.0,
+                normal_p95: 120.0,
+                depth_p95: 10.0,
+            },
+            _ => Bounds {
+                silhouette: 0.25,
+                normal_mean: 50.0,
+                normal_p95: 140.0,
+                depth_p95: 12.0,
+            },
+        };
+        assert_within(&format!("marschner-lobb {kind}"), &e, &bounds);
     }
 }
 

@@ -153,7 +153,9 @@ fn raw_files_are_resampled_or_used_as_they_are() {
         let centre = depth[32 * 64 + 32] as f64;
         let eye_dist =
             ((80.0f64 - 19.5).powi(2) + (60.0f64 + 19.5).powi(2) + (50.0f64 - 19.5).powi(2)).sqrt();
-        assert!((centre - (eye_dist - 12.0)).abs() < 0.2, "{kind}: {centre}");
+        let error = (centre - (eye_dist - 12.0)).abs();
+        println!("u8 sphere file on {kind}: centre depth error {error:.4}");
+        assert!(error < 0.03, "{kind}: {centre}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -197,10 +199,8 @@ fn lattice_files_render_without_resampling() {
     assert!(out.stats.skipped["gradient"].contains("moments"));
     let centre = out.frame.depth.unwrap()[24 * 48 + 24] as f64;
     let eye_dist = ((70.0f64 - 17.0).powi(2) + 67.0f64.powi(2) + 28.0f64.powi(2)).sqrt();
-    assert!(
-        (centre - (eye_dist - 10.0)).abs() < 0.3,
-        "{centre} vs {}",
-        eye_dist - 10.0
-    );
+    let error = (centre - (eye_dist - 10.0)).abs();
+    println!("BCC lattice file sphere: centre depth error {error:.4}");
+    assert!(error < 0.3, "{centre} vs {}", eye_dist - 10.0);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -82,13 +82,18 @@ fn separable_resampler_agrees_with_the_point_evaluator() {
                 worst.1 = worst.1.max((got_g[a] as f64 - g[a]).abs() / 60.0);
             }
         }
+        println!(
+            "{kind:?} ρ {density}: value error {:.2e}, gradient error {:.2e}",
+            worst.0, worst.1
+        );
+        // Both are the same spline: the difference is f32 rounding.
         assert!(
-            worst.0 <= 1e-5,
+            worst.0 <= 4e-7,
             "{kind:?} ρ {density}: value error {}",
             worst.0
         );
         assert!(
-            worst.1 <= 1e-5,
+            worst.1 <= 1.2e-6,
             "{kind:?} ρ {density}: gradient error {}",
             worst.1
         );
@@ -121,9 +126,9 @@ fn marschner_lobb_resampled_onto_bcc_matches_the_analytic_signal() {
         sum2 += (*value as f64 - marschner_lobb(to_unit(w))).powi(2);
     }
     let rms = (sum2 / layout.len() as f64).sqrt();
-    // Measured RMS 0.0188 of the signal's range [0, 1] over all 133,802 lattice points
-    // (the signal lies just below Nyquist at 41³, so this is interpolation error, far
-    // above rounding); asserted with a ~10 % margin.
+    println!("Marschner–Lobb 41³ onto BCC ρ 2: RMS error {rms:.5}");
+    // The signal lies just below Nyquist at 41³, so this is interpolation error, far above
+    // rounding, and stable: the bound is ~10 % over it.
     assert!(rms < 0.021, "RMS error {rms}");
 }
 

@@ -65,7 +65,9 @@ fn reproduces_the_input_samples() {
             }
         }
     }
-    assert!(worst <= 1e-5, "worst relative error {worst}");
+    println!("spline at its samples: worst relative error {worst:.2e}");
+    // f32 rounding of values up to 1000.
+    assert!(worst <= 1e-6, "worst relative error {worst}");
 }
 
 /// Worst errors of value (relative to the volume's largest |value|) and gradient (relative
@@ -101,24 +103,24 @@ fn worst_cubic_errors(margin: f64) -> (f64, f64) {
 }
 
 /// Mirroring bends a polynomial at the faces (its mirror image is not the same cubic), and
-/// the spline's error from that decays as |z|^d = 0.268^d with the distance d in samples.
-/// Measured (value, gradient) worst relative errors: 3 samples in 6.2e-5, 7.9e-3;
-/// 5 in 9.9e-6, 7.1e-4; 8 in 2.7e-7, 1.2e-5; 10 in 4.0e-8, 1.6e-6 (the f32 floor).
-/// So "exact" (to f32 rounding) holds from about 10 samples in; 3 in it is 1e-4.
+/// the spline's error from that decays as |z|^d = 0.268^d with the distance d in samples:
+/// from about 10 samples in the spline is exact to f32 rounding.
 #[test]
 fn reproduces_cubic_polynomials_and_their_gradient_away_from_the_border() {
-    let (value_3, _) = worst_cubic_errors(3.0);
+    let (value_3, gradient_3) = worst_cubic_errors(3.0);
+    println!("cubic 3 samples in: value {value_3:.2e}, gradient {gradient_3:.2e}");
     assert!(
         value_3 <= 1e-4,
         "value 3 samples in: worst relative error {value_3}"
     );
     let (value_10, gradient_10) = worst_cubic_errors(10.0);
+    println!("cubic 10 samples in: value {value_10:.2e}, gradient {gradient_10:.2e}");
     assert!(
-        value_10 <= 2e-7,
+        value_10 <= 1e-7,
         "value 10 samples in: worst relative error {value_10}"
     );
     assert!(
-        gradient_10 <= 1e-5,
+        gradient_10 <= 6e-6,
         "gradient 10 samples in: worst relative error {gradient_10}"
     );
 }
@@ -139,6 +141,7 @@ fn border_error_decays_geometrically() {
         "a cubic's mirror image is not a cubic: error {e1} near the face"
     );
     let ratio = e4 / e1;
+    println!("border error: {e1:.2e} 1 sample in, {e4:.2e} 4 in, ratio {ratio:.4}");
     // 0.268³ ≈ 0.019.
     assert!(ratio < 0.05, "error ratio over 3 samples {ratio}");
 }

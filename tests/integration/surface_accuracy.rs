@@ -1,5 +1,7 @@
 //! Accuracy of the smooth surface's coefficients and normals against analytic truth, for
-//! both estimators, on planes, the sphere and the torus.
+//! both estimators, on planes, the sphere and the torus. The bounds are regression bounds,
+//! about 1.5–3× the figures each test prints; those at the int8 step (a/254) are its
+//! theoretical limit.
 
 use latticeray::lattice::{LatticeGrid, LatticeKind};
 use latticeray::surface::{EstimatorSource, MomentOperator, Surface, SurfaceParams};
@@ -118,9 +120,9 @@ fn sphere_gradient_estimator_meets_its_goal_on_bcc() {
     assert!(e.cells > 5000);
     // The estimate is exact up to the int8 step: its error is the quantisation, ≤ a/254.
     assert!(e.dist_max <= 0.5 / 127.0 + 1e-9, "{e:?}");
-    assert!(e.normal_mean <= 0.2, "{e:?}");
-    assert!(e.dist_p95 <= 0.03, "{e:?}");
-    assert!(e.normal_p95 <= 0.5, "{e:?}");
+    assert!(e.normal_mean <= 0.12, "{e:?}");
+    assert!(e.dist_p95 <= 0.006, "{e:?}");
+    assert!(e.normal_p95 <= 0.3, "{e:?}");
 }
 
 #[test]
@@ -128,9 +130,9 @@ fn sphere_moment_estimator_meets_its_goal_on_bcc() {
     let e = sphere_errors(LatticeKind::Bcc, true);
     println!("sphere r=20, 64³, BCC ρ=1, moments: {e:?}");
     assert!(e.dist_p95 <= 0.08, "{e:?}");
-    // Measured: mean 0.048, the curvature bias the planar bias table leaves.
+    // The mean is the curvature bias that the planar bias table leaves.
     assert!(e.dist_mean <= 0.06, "{e:?}");
-    assert!(e.normal_p95 <= 2.0, "{e:?}");
+    assert!(e.normal_p95 <= 0.4, "{e:?}");
 }
 
 /// A planar tanh edge v = ½ + ½·tanh(n·x − c) (width 1, like the synthetic volumes).
@@ -195,18 +197,14 @@ fn planes_at_many_offsets_and_orientations() {
         let g = plane_errors(kind, false);
         let m = plane_errors(kind, true);
         println!("planes {kind}: gradient {g:?}\nplanes {kind}: moments {m:?}");
-        // Measured (worst p95 over the planes): gradient 0.0038 cube sides (the int8 step)
-        // and 0.27° (CC), 0.17° (BCC), 0.08° (FCC); moments CC 0.023 / 0.83°, BCC 0.0084 /
-        // 0.18°, FCC 0.011 / 0.10° since the moments place the iso crossing of the edge
-        // they fit rather than its middle (before: CC 0.133 / 1.5°, BCC 0.019 / 0.20°).
         // CC's band is two cells thin, so its quadratic models are the noisiest.
-        let (md, mn) = match kind {
-            LatticeKind::Cc => (0.15, 2.0),
-            LatticeKind::Bcc => (0.025, 0.4),
-            LatticeKind::Fcc => (0.025, 0.3),
+        let (gn, md, mn) = match kind {
+            LatticeKind::Cc => (0.35, 0.06, 2.0),
+            LatticeKind::Bcc => (0.35, 0.025, 0.4),
+            LatticeKind::Fcc => (0.2, 0.025, 0.25),
         };
         assert!(
-            g.dist_p95 <= 0.0045 && g.normal_p95 <= 0.35,
+            g.dist_p95 <= 0.0045 && g.normal_p95 <= gn,
             "{kind} gradient {g:?}"
         );
         assert!(
@@ -248,13 +246,11 @@ fn torus_accuracy() {
             );
             let e = errors(&s, truth, spec.world_max());
             println!("torus R=18 r=8, 64³, {kind} ρ=1, moments={moments}: {e:?}");
-            // Measured p95: gradient 0.0037 cube sides, 0.36° (CC), 0.28° (BCC), 0.45° (FCC);
-            // moments 0.12 / 2.4° (CC), 0.090 / 0.75° (BCC), 0.093 / 1.3° (FCC). The tube's
-            // radius is only 6.3 cube sides on BCC.
+            // The tube's radius is only 6.3 cube sides on BCC.
             let (d, n) = match (moments, kind) {
                 (false, LatticeKind::Bcc) => (0.0045, 0.4),
                 (false, _) => (0.0045, 0.8),
-                (true, LatticeKind::Cc) => (0.14, 3.0),
+                (true, LatticeKind::Cc) => (0.14, 2.5),
                 (true, LatticeKind::Bcc) => (0.11, 1.0),
                 (true, LatticeKind::Fcc) => (0.11, 1.5),
             };
@@ -290,6 +286,7 @@ fn a_small_offset_moves_only_coefficients() {
     let after: Vec<_> = moved.band().points().collect();
     assert_eq!(before, after);
     let e = errors(&moved, sphere_truth(20.3), [63.0; 3]);
+    println!("sphere r=20 offset 0.3, BCC ρ=1, gradient: {e:?}");
     assert!(e.dist_p95 <= 0.005, "{e:?}");
 }
 
@@ -299,8 +296,9 @@ fn a_large_offset_reclassifies() {
         let moved = sphere_surface(LatticeKind::Bcc, false, offset);
         assert!(moved.reclassified);
         let e = errors(&moved, sphere_truth(20.0 + offset), [63.0; 3]);
+        println!("sphere r=20 offset {offset}, BCC ρ=1, gradient: {e:?}");
         assert!(
-            e.dist_p95 <= 0.0045 && e.normal_p95 <= 0.6,
+            e.dist_p95 <= 0.0045 && e.normal_p95 <= 0.25,
             "{offset}: {e:?}"
         );
     }

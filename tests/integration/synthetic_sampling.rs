@@ -19,6 +19,7 @@ fn sample_count_is_density_times_size() {
         for density in [0.5, 1.0, 2.0] {
             let v = sample_on_lattice(&s, kind, density).unwrap();
             let ratio = v.grid.data().len() as f64 / (density * n);
+            println!("{kind} ρ={density}: {ratio:.4} of density × size");
             assert!(
                 (ratio - 1.0).abs() <= 0.05,
                 "{kind} ρ={density}: ratio {ratio}"
