@@ -184,9 +184,9 @@ fn degenerate_directions_get_a_cone_with_zero_coefficients() {
     }
 }
 
-/// The BCC rule as first written: round to the nearest even and the nearest odd point,
-/// keep the nearer, the even one on a tie. `nearest` now takes both from floor(x); this
-/// pins that it picks the same point, ties included.
+/// An independent BCC rule: round to the nearest even and the nearest odd point, keep the
+/// nearer, the even one on a tie. `nearest`, which takes both from floor(x), must pick the
+/// same point, ties included.
 fn bcc_by_two_roundings(x: [f64; 3]) -> [i64; 3] {
     let up = |v: f64| {
         let fl = v.floor();

@@ -320,8 +320,8 @@ fn the_box_closes_the_object() {
     assert_eq!(h.t, 2.0);
     assert_eq!(h.point, [17.0, 16.0, 18.5]);
     assert!(dot(h.normal, unit([2.0, 0.0, 4.0])) > 1.0 - 1e-12);
-    // The same for every field: the phantom's box closes it too (the skull touches the
-    // z faces? no: at iso 0 everything in the box is object).
+    // Every field is closed by its box: below its values the whole box is object and the
+    // ray hits the face it enters by; above them nothing is object.
     for (name, f) in all_fields() {
         let h = f.intersect_at(-1.0, [-2.0, 10.0, 10.0], [1.0, 0.0, 0.0], 0.0, 100.0);
         let h = h.unwrap_or_else(|| panic!("{name}"));
