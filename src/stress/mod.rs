@@ -21,6 +21,8 @@ mod volumes;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Instant;
 
+use crate::job::truth::FrameErrors;
+
 pub use cases::{Expect, StressCase};
 pub use check::{check_output, step_bound, Hits, Tolerance};
 
@@ -51,6 +53,8 @@ pub struct Outcome {
     pub name: String,
     /// None: passed.
     pub problem: Option<String>,
+    /// A passed render's errors against the analytic truth, where it has one.
+    pub errors: Option<FrameErrors>,
     pub ms: f64,
 }
 
@@ -58,22 +62,26 @@ pub struct Outcome {
 pub fn run_case(case: &StressCase) -> Outcome {
     let t = Instant::now();
     let result = catch_unwind(AssertUnwindSafe(|| case.run()));
-    let problem = match result {
-        Ok(Ok(())) => None,
-        Ok(Err(p)) => Some(p),
-        Err(panic) => Some(format!(
-            "panicked: {}",
-            panic
-                .downcast_ref::<String>()
-                .map(String::as_str)
-                .or_else(|| panic.downcast_ref::<&str>().copied())
-                .unwrap_or("(no message)")
-        )),
+    let (problem, errors) = match result {
+        Ok(Ok(errors)) => (None, errors),
+        Ok(Err(p)) => (Some(p), None),
+        Err(panic) => (
+            Some(format!(
+                "panicked: {}",
+                panic
+                    .downcast_ref::<String>()
+                    .map(String::as_str)
+                    .or_else(|| panic.downcast_ref::<&str>().copied())
+                    .unwrap_or("(no message)")
+            )),
+            None,
+        ),
     };
     Outcome {
         group: case.group,
         name: case.name.clone(),
         problem,
+        errors,
         ms: t.elapsed().as_secs_f64() * 1e3,
     }
 }

@@ -17,6 +17,14 @@ use super::check::{Hits, Tolerance};
 const GROUP: &str = "rays";
 /// The sphere's volume side: radius 11/3 samples, big enough to be well estimated.
 const N: usize = 12;
+/// About twice the group's worst figures (the moment fit on a few cone directions; a 9×9
+/// image's silhouette is a few pixels), which tests/integration/stress_suite.rs prints.
+const TOLERANCE: Tolerance = Tolerance {
+    hits: Hits::AtLeast(0.05),
+    normal_mean_deg: 16.0,
+    silhouette: 0.1,
+    depth_p95: 2.0,
+};
 
 /// Face normals, cone boundaries and cone centres of a lattice (lattice units), each once.
 pub fn special_directions(kind: LatticeKind) -> Vec<(&'static str, [i64; 3])> {
@@ -75,7 +83,7 @@ fn direction_cases() -> Vec<StressCase> {
                     GROUP,
                     format!("{kind} {what} {d:?} {proj} {estimator}"),
                     scene,
-                    Expect::Render(Tolerance::SMALL_SPHERE),
+                    Expect::Render(TOLERANCE),
                 ));
             }
         }
