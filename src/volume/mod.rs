@@ -8,6 +8,7 @@ mod field;
 pub mod ingest;
 mod lattice_volume;
 pub mod placement;
+pub mod reconstruction;
 pub mod resample;
 pub mod synthetic;
 

@@ -26,6 +26,7 @@ pub use lattice_raw::{layout_for, parse_lattice_raw, read_lattice_raw};
 pub use nii::read_nifti;
 pub use nrrd::{parse_nrrd_header, read_nrrd, NrrdEncoding, NrrdHeader};
 pub use raw::{parse_raw, read_raw, RawSpec};
+pub(crate) use sample::first_non_finite;
 pub use sample::{DType, Endian, MAX_SAMPLES};
 
 use super::{CubicVolume, VolumeError};

@@ -1,0 +1,53 @@
+//! Helpers of the reconstruction tests: a seeded generator and small lattice volumes.
+
+use crate::lattice::{Lattice, LatticeGrid, LatticeKind, LatticeLayout};
+use crate::volume::LatticeVolume;
+
+/// splitmix64: deterministic numbers for the tests.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [lo, hi).
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// `f` (of the world position) at every point of the `kind` lattice of cube side `a` and
+/// origin `origin`, in the lattice box [lo, hi].
+pub fn volume(
+    kind: LatticeKind,
+    a: f64,
+    origin: [f64; 3],
+    lo: [i64; 3],
+    hi: [i64; 3],
+    f: impl Fn([f64; 3]) -> f64 + Sync,
+) -> LatticeVolume {
+    let lattice = Lattice::new(kind, a, origin).unwrap();
+    let layout = LatticeLayout::new(kind, lo, hi).unwrap();
+    let grid = LatticeGrid::from_fn(layout, |p| f(lattice.point_to_world(p)) as f32);
+    LatticeVolume { lattice, grid }
+}
+
+/// A uniformly random world point at least `margin` cube sides inside the volume's box.
+pub fn point_inside(rng: &mut Rng, v: &LatticeVolume, margin: f64) -> [f64; 3] {
+    let lo = v.lattice.point_to_world(v.grid.layout().lo());
+    let hi = v.lattice.point_to_world(v.grid.layout().hi());
+    let m = margin * v.lattice.spacing();
+    [0, 1, 2].map(|a| rng.uniform(lo[a] + m, hi[a] - m))
+}
+
+/// Distance from world point `w` to the nearest face of the volume's box, in cube sides.
+pub fn depth_in_box(v: &LatticeVolume, w: [f64; 3]) -> f64 {
+    let lo = v.lattice.point_to_world(v.grid.layout().lo());
+    let hi = v.lattice.point_to_world(v.grid.layout().hi());
+    (0..3).fold(f64::INFINITY, |d, a| d.min(w[a] - lo[a]).min(hi[a] - w[a])) / v.lattice.spacing()
+}
