@@ -17,6 +17,7 @@ use super::estimator::{Estimate, EstimatorSource};
 use super::model::{LocalModel, ModelFit};
 use super::moments::MomentWindow;
 use super::occupancy::Occupancy;
+use super::refine::Reconstruction;
 use super::trace_cells::{TraceCell, TraceCells};
 use super::{gradient, SurfaceError};
 use std::sync::OnceLock;
@@ -48,6 +49,8 @@ pub struct Surface {
     pub fallback_cells: usize,
     /// Whether the offset moved the surface by reclassifying cells (it left the band).
     pub reclassified: bool,
+    /// The continuous field the hits are refined on, when the estimator had one.
+    reconstruction: Option<Reconstruction>,
 }
 
 impl Surface {
@@ -149,11 +152,23 @@ impl Surface {
             model_fit,
             fallback_cells: distances.iter().filter(|d| d.is_none()).count(),
             reclassified: false,
+            reconstruction: None,
         }
     }
 
     pub fn lattice(&self) -> &Lattice {
         &self.lattice
+    }
+
+    /// The surface whose hits and normals are refined on `reconstruction`, the field its
+    /// coefficients were estimated from.
+    pub fn with_reconstruction(mut self, reconstruction: Reconstruction) -> Self {
+        self.reconstruction = Some(reconstruction);
+        self
+    }
+
+    pub fn reconstruction(&self) -> Option<&Reconstruction> {
+        self.reconstruction.as_ref()
     }
 
     pub fn band(&self) -> &SurfaceBand {

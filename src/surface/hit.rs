@@ -23,6 +23,16 @@ use super::{LocalModel, Surface};
 /// to ask; that cell's own model decides.
 const SEARCH_RADIUS: f64 = 2.5;
 
+/// Where a trace stepped into an object cell: the ray parameter at the cell before (still
+/// outside) and at the object cell, the object cell and its band slot.
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    t_out: f64,
+    t_in: f64,
+    point: [i64; 3],
+    slot: Option<usize>,
+}
+
 /// A ray's first hit: distance along the unit direction, world point, outward normal.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SurfaceHit {
@@ -194,13 +204,25 @@ impl<'a> HitFinder<'a> {
         // root: at the next step the same cell comes back as `prev`, and solving it again
         // would give the same answer.
         let mut unsolved = None;
+        // Where the ray entered object cells without a root: a ray that goes on from there
+        // into an interior cell has passed the surface.
+        let mut entry: Option<Entry> = None;
         if cell.is_object() || cell.is_band() {
             if let Some(hit) = self.solve_around((first.point, cell.slot()), None, origin, dir) {
                 return (Some(hit), 0);
             }
             unsolved = Some(first.point);
         }
-        let (mut prev, mut prev_cell, mut steps) = (first.point, cell, 0);
+        if cell.is_object() {
+            let e = Entry {
+                t_out: first.t,
+                t_in: first.t,
+                point: first.point,
+                slot: cell.slot(),
+            };
+            entry = Some(e);
+        }
+        let (mut prev, mut prev_t, mut prev_cell, mut steps) = (first.point, first.t, cell, 0);
         for tp in trace {
             steps += 1;
             let cell = s.trace_cell(tp.point);
@@ -220,7 +242,24 @@ impl<'a> HitFinder<'a> {
             } else {
                 unsolved = None;
             }
+            entry = match (cell.is_object(), entry) {
+                (false, _) => None,
+                (true, None) => Some(Entry {
+                    t_out: prev_t,
+                    t_in: tp.t,
+                    point: tp.point,
+                    slot: cell.slot(),
+                }),
+                // An interior cell (object, no face on the surface): the ray is inside, so
+                // it met the surface where it entered. A ray that only grazes band cells
+                // is left to the smooth surface, which decides silhouettes.
+                (true, Some(e)) if !cell.is_band() => {
+                    return (Some(self.unresolved_hit(e, origin, dir)), steps);
+                }
+                (true, kept) => kept,
+            };
             prev = tp.point;
+            prev_t = tp.t;
             prev_cell = cell;
         }
         (None, steps)
@@ -257,10 +296,60 @@ impl<'a> HitFinder<'a> {
             };
             // The normal only for the root kept: most first roots lie in another cell.
             if let Some(hit) = root.and_then(|r| r.hit(origin, dir)) {
-                return Some(hit);
+                return Some(self.refined(hit, origin, dir));
             }
         }
         None
+    }
+
+    /// A model's hit moved to the reconstruction's own crossing near it, with the
+    /// reconstruction's normal; the model's hit where the surface has no reconstruction or
+    /// the crossing is not within reach.
+    fn refined(&self, hit: SurfaceHit, origin: [f64; 3], dir: [f64; 3]) -> SurfaceHit {
+        match self
+            .surface
+            .reconstruction()
+            .and_then(|r| r.crossing_near(origin, dir, hit.t))
+        {
+            Some(c) => SurfaceHit {
+                t: c.t,
+                point: at(origin, dir, c.t),
+                normal: c.normal,
+            },
+            None => hit,
+        }
+    }
+
+    /// The hit of a ray that entered the object at `e` without a model root there: the
+    /// reconstruction's crossing between the last cell outside and the object cell, or
+    /// the object cell's entry with its model's normal (facing the ray where it has none).
+    fn unresolved_hit(&self, e: Entry, origin: [f64; 3], dir: [f64; 3]) -> SurfaceHit {
+        let s = self.surface;
+        let (t, normal) = match s.reconstruction() {
+            Some(r) => {
+                let c = r.crossing_between(origin, dir, e.t_out, e.t_in);
+                (c.t, c.normal)
+            }
+            None => {
+                let point = at(origin, dir, e.t_in);
+                let w = scale(
+                    sub(point, s.lattice().point_to_world(e.point)),
+                    self.per_cube_side,
+                );
+                let normal = e
+                    .slot
+                    .and_then(|slot| s.model(slot))
+                    .and_then(|m| m.normal(w))
+                    .filter(|n| dot(*n, dir) < 0.0)
+                    .unwrap_or(scale(dir, -1.0));
+                (e.t_in, normal)
+            }
+        };
+        SurfaceHit {
+            t,
+            point: at(origin, dir, t),
+            normal,
+        }
     }
 
     /// The first entering root of band cell c's model (in band slot `slot`) along the ray

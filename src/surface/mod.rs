@@ -16,6 +16,7 @@ mod hit;
 mod model;
 mod moments;
 mod occupancy;
+mod refine;
 mod solve;
 mod trace_cells;
 
@@ -29,4 +30,5 @@ pub use hit::{HitFinder, SurfaceHit, TraceResult};
 pub use model::{LocalModel, MODEL_RADIUS};
 pub use moments::MomentOperator;
 pub use occupancy::Occupancy;
+pub use refine::{Crossing, Reconstruction};
 pub use trace_cells::TraceCell;

@@ -31,3 +31,13 @@ impl ScalarField for super::bspline::BSpline {
         super::bspline::BSpline::value(self, x)
     }
 }
+
+impl ScalarField for super::reconstruction::LatticeSpline {
+    fn value_gradient(&self, x: [f64; 3]) -> (f64, [f64; 3]) {
+        self.value_and_gradient(x)
+    }
+
+    fn value(&self, x: [f64; 3]) -> f64 {
+        super::reconstruction::LatticeSpline::value(self, x)
+    }
+}
