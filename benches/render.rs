@@ -26,13 +26,7 @@ impl Case {
     /// A surface no frame has used: its local models are still to be fitted. (A clone of
     /// `surface` would carry the models its frames fitted.)
     fn fresh_surface(&self) -> Surface {
-        build_surface(
-            &self.input,
-            &self.volume,
-            &self.scene,
-            &mut Default::default(),
-        )
-        .unwrap()
+        build_surface(&self.input, &self.volume, &self.scene).unwrap()
     }
 }
 
@@ -40,7 +34,7 @@ fn prepare(name: &str, scene: Value) -> Case {
     let scene = Scene::from_json(&scene.to_string()).unwrap();
     let input = load_volume(&scene.volume).unwrap();
     let (volume, _) = lattice_volume(&input, &scene).unwrap();
-    let surface = build_surface(&input, &volume, &scene, &mut Default::default()).unwrap();
+    let surface = build_surface(&input, &volume, &scene).unwrap();
     Case {
         name: name.to_string(),
         scene,

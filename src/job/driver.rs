@@ -6,6 +6,7 @@
 //! computes every one.
 
 use std::cell::{Cell, OnceCell};
+use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -54,10 +55,9 @@ pub struct LatticeStage {
     pub skipped: Option<String>,
 }
 
-/// The surface stage's value: the surface, and what building it skipped.
+/// The surface stage's value.
 pub struct SurfaceStage {
     pub surface: Surface,
-    pub skipped: std::collections::BTreeMap<String, String>,
 }
 
 /// A stage's value as a cache keeps it, with the bytes it holds.
@@ -258,10 +258,8 @@ pub fn run_stages<C: CacheHook>(
     );
     let (surface, surface_ms) =
         input.stage(Stage::Surface, &surface_key, &mut cached, |input| {
-            let mut skipped = Default::default();
-            let surface =
-                hook.install(|| build_surface(input, &lattice.volume, scene, &mut skipped))?;
-            Ok(SurfaceStage { surface, skipped })
+            let surface = hook.install(|| build_surface(input, &lattice.volume, scene))?;
+            Ok(SurfaceStage { surface })
         })?;
     timings.surface = surface_ms;
     check(0.4)?;
@@ -270,7 +268,7 @@ pub fn run_stages<C: CacheHook>(
     if input.origin.get() == Some(Origin::Cached) {
         cached.insert(0, Stage::Load.name().to_string());
     }
-    let mut skipped = surface.skipped.clone();
+    let mut skipped = BTreeMap::new();
     if let Some(reason) = &lattice.skipped {
         skipped.insert(Stage::Resample.name().into(), reason.clone());
     }

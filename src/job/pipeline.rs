@@ -4,15 +4,19 @@
 //! its stats. `driver` runs them in order.
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 use std::time::Instant;
 
 use crate::render::raycast::{render, RenderOptions};
 use crate::render::{Camera, Lights};
-use crate::surface::{Estimator, EstimatorSource, MomentOperator, Surface, SurfaceParams};
+use crate::surface::{
+    Estimator, EstimatorSource, MomentOperator, Reconstruction, Surface, SurfaceParams,
+};
 use crate::volume::bspline::BSpline;
+use crate::volume::reconstruction::{LatticeSpline, SolveOptions};
 use crate::volume::resample::resample;
 use crate::volume::synthetic::{sample_on_lattice, SyntheticSpec};
-use crate::volume::{AnalyticScalarField, LatticeVolume};
+use crate::volume::{AnalyticScalarField, LatticeVolume, ScalarField};
 
 use super::driver::{JobOutput, Progress};
 use super::input::VolumeInput;
@@ -60,14 +64,21 @@ pub fn lattice_volume(
     }
 }
 
-/// The smooth surface with the scene's estimator. The gradient estimator needs the
-/// continuous field: the analytic one, or the B-spline of a cubic input. A volume given on
-/// a lattice has neither, so it uses the moment operator (noted in `skipped`).
+/// How far the lattice spline's coefficients are solved for a render: the solve's slow
+/// modes are patterns alternating between cosets, which smooth data hardly excites, so a
+/// relative residual of 1e-3 renders the same figures as 1e-6 for a small part of the work.
+const RENDER_SOLVE: SolveOptions = SolveOptions {
+    tolerance: 1e-3,
+    max_iterations: 4000,
+};
+
+/// The smooth surface with the scene's estimator. The gradient estimator reads the
+/// continuous reconstruction of the samples (the cubic B-spline of a cubic input, the
+/// lattice's own spline of every other volume) and refines the hits on it.
 pub fn build_surface(
     input: &VolumeInput,
     volume: &LatticeVolume,
     scene: &Scene,
-    skipped: &mut BTreeMap<String, String>,
 ) -> Result<Surface, JobError> {
     let params = SurfaceParams {
         iso: scene.iso_on(input.synthetic()),
@@ -75,27 +86,44 @@ pub fn build_surface(
         world_max: input.world_max(),
     };
     let moments = || MomentOperator::for_lattice(&volume.lattice);
-    let surface = match (scene.surface.estimator, input) {
-        (Estimator::Moments, _) => {
-            Surface::build(volume, &EstimatorSource::Moments(&moments()), &params)?
-        }
-        (Estimator::Gradient, VolumeInput::Synthetic(spec)) => {
-            let field = spec.field();
-            let f = AnalyticScalarField(field.as_ref());
-            Surface::build(volume, &EstimatorSource::Gradient(&f), &params)?
-        }
-        (Estimator::Gradient, VolumeInput::Cubic(v)) => {
-            let spline = BSpline::interpolate(v)?;
-            Surface::build(volume, &EstimatorSource::Gradient(&spline), &params)?
-        }
-        (Estimator::Gradient, VolumeInput::Lattice(_)) => {
-            skipped.insert(
-                "gradient".into(),
-                "a volume given on a lattice has no continuous field: moments used".into(),
-            );
-            Surface::build(volume, &EstimatorSource::Moments(&moments()), &params)?
-        }
-    };
+    let surface =
+        match (scene.surface.estimator, input) {
+            (Estimator::Moments, _) => {
+                Surface::build(volume, &EstimatorSource::Moments(&moments()), &params)?
+            }
+            (Estimator::Analytic, VolumeInput::Synthetic(spec)) => {
+                let field = spec.field();
+                let f = AnalyticScalarField(field.as_ref());
+                Surface::build(volume, &EstimatorSource::Gradient(&f), &params)?
+            }
+            (Estimator::Analytic, _) => return Err(JobError::Unsupported(
+                "estimator \"analytic\" needs a synthetic volume; for samples use \"gradient\" \
+                 or \"moments\""
+                    .into(),
+            )),
+            (Estimator::Gradient, _) => {
+                // A cubic input keeps its own reconstruction; every other volume is its lattice
+                // samples, reconstructed on that lattice.
+                let field: Arc<dyn ScalarField> = match input {
+                    VolumeInput::Cubic(v) => Arc::new(BSpline::interpolate(v)?),
+                    _ => Arc::new(LatticeSpline::interpolate_with(volume, RENDER_SOLVE)?),
+                };
+                let surface = Surface::build(volume, &EstimatorSource::Gradient(&*field), &params)?;
+                // An offset surface is no longer the field's iso-surface: its hits stay the
+                // band's own.
+                if params.offset == 0.0 {
+                    let a = volume.lattice.spacing();
+                    surface.with_reconstruction(Reconstruction::new(
+                        field,
+                        params.iso,
+                        params.world_max,
+                        a,
+                    ))
+                } else {
+                    surface
+                }
+            }
+        };
     Ok(surface)
 }
 

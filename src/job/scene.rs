@@ -92,6 +92,7 @@ pub fn estimator_name(e: Estimator) -> &'static str {
     match e {
         Estimator::Moments => "moments",
         Estimator::Gradient => "gradient",
+        Estimator::Analytic => "analytic",
     }
 }
 

@@ -182,7 +182,10 @@ pub fn scene() -> Schema {
                     vec![
                         (
                             "estimator",
-                            s(one_of_strings(&["moments", "gradient"], "default gradient")),
+                            s(one_of_strings(
+                                &["moments", "gradient", "analytic"],
+                                "default gradient; analytic: synthetic volumes only, a diagnostic",
+                            )),
                         ),
                         (
                             "offset",

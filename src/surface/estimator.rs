@@ -16,6 +16,9 @@ pub enum Estimator {
     /// refined by Newton steps safeguarded by bisection (`gradient::estimate`).
     #[default]
     Gradient,
+    /// A synthetic volume's analytic field in place of the samples' reconstruction: a
+    /// diagnostic of the representation, never a default.
+    Analytic,
 }
 
 /// What an estimator reads: the moment operator reads lattice samples only; the gradient

@@ -169,7 +169,7 @@ fn cancelling_stops_the_job() {
 }
 
 /// A volume given already on BCC (the interleaved lattice-file layout) renders as it is:
-/// no resampling, and the moment operator since there is no continuous field.
+/// no resampling, and the gradient estimator on its own lattice spline.
 #[test]
 fn lattice_files_render_without_resampling() {
     use latticeray::lattice::LatticeKind;
@@ -196,7 +196,8 @@ fn lattice_files_render_without_resampling() {
         "outputs": ["color", "depth"]
     }));
     assert!(out.stats.skipped["resample"].contains("already"));
-    assert!(out.stats.skipped["gradient"].contains("moments"));
+    // A lattice volume has its own reconstruction: the gradient estimator reads it.
+    assert!(!out.stats.skipped.contains_key("gradient"));
     let centre = out.frame.depth.unwrap()[24 * 48 + 24] as f64;
     let eye_dist = ((70.0f64 - 17.0).powi(2) + 67.0f64.powi(2) + 28.0f64.powi(2)).sqrt();
     let error = (centre - (eye_dist - 10.0)).abs();

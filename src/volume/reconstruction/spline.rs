@@ -394,7 +394,9 @@ mod tests {
     fn refuses_non_finite_samples_and_a_bad_tolerance() {
         let mut v = volume(LatticeKind::Fcc, 1.0, [0.0; 3], [0; 3], [5; 3], smooth);
         let c = v.grid.layout().cosets()[2];
-        v.grid.data_mut()[c.base + 1] = f32::INFINITY;
+        let mut data = v.grid.data().to_vec();
+        data[c.base + 1] = f32::INFINITY;
+        v.grid = LatticeGrid::from_vec(v.grid.layout().clone(), data).expect("same layout");
         let err = LatticeSpline::interpolate(&v).unwrap_err();
         assert!(
             matches!(
