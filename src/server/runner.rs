@@ -192,14 +192,7 @@ mod tests {
         let (state, pool) = open(config).unwrap();
         let spec = SyntheticSpec::from_json(PHANTOM).unwrap();
         let id = synthetic_key(&spec).unwrap();
-        let record = VolumeRecord {
-            id: id.clone(),
-            dims: spec.size(),
-            spacing: [1.0; 3],
-            bytes: 0,
-            source: VolumeSource::Synthetic(spec),
-            created_ms: 0,
-        };
+        let record = VolumeRecord::synthetic(id.clone(), spec, 0);
         state.store.put_volume(&record).unwrap();
         let run = |s: &Scene| run_job(&state, &pool, s, &|_| true).unwrap();
 

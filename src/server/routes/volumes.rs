@@ -255,14 +255,7 @@ pub async fn create_synthetic(
     check_samples(spec.sample_count() as u64, state.config.max_volume_samples)?;
     let id = synthetic_volume_id(&spec)?;
     let view = blocking(&state, move |s| {
-        let record = VolumeRecord {
-            id: id.clone(),
-            dims: spec.size(),
-            spacing: [1.0; 3],
-            bytes: 0,
-            source: VolumeSource::Synthetic(spec),
-            created_ms: now_ms(),
-        };
+        let record = VolumeRecord::synthetic(id.clone(), spec, now_ms());
         s.store.put_volume(&record)?;
         let stored = s.store.volume(&id)?.unwrap_or(record);
         Ok(VolumeView::of(&stored))

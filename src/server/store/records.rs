@@ -62,6 +62,18 @@ pub struct VolumeRecord {
 }
 
 impl VolumeRecord {
+    /// The record of a synthetic volume: its description only, sampled when a job runs.
+    pub fn synthetic(id: String, spec: SyntheticSpec, created_ms: i64) -> Self {
+        VolumeRecord {
+            id,
+            dims: spec.size(),
+            spacing: [1.0; 3],
+            bytes: 0,
+            source: VolumeSource::Synthetic(spec),
+            created_ms,
+        }
+    }
+
     /// The blob holding a sampled volume's samples.
     pub fn samples_key(id: &str) -> String {
         format!("volumes/{id}.f32")
