@@ -103,10 +103,12 @@ pub fn build_surface(
             )),
             (Estimator::Gradient, _) => {
                 // A cubic input keeps its own reconstruction; every other volume is its lattice
-                // samples, reconstructed on that lattice.
-                let field: Arc<dyn ScalarField> = match input {
-                    VolumeInput::Cubic(v) => Arc::new(BSpline::interpolate(v)?),
-                    _ => Arc::new(LatticeSpline::interpolate_with(volume, RENDER_SOLVE)?),
+                // samples, reconstructed on that lattice (CC samples with the same B-spline as a
+                // cubic file of them, so both render alike).
+                let field: Arc<dyn ScalarField> = match (input, volume.as_cubic()) {
+                    (VolumeInput::Cubic(v), _) => Arc::new(BSpline::interpolate(v)?),
+                    (_, Some(cubic)) => Arc::new(BSpline::interpolate(&cubic)?),
+                    (_, None) => Arc::new(LatticeSpline::interpolate_with(volume, RENDER_SOLVE)?),
                 };
                 let surface = Surface::build(volume, &EstimatorSource::Gradient(&*field), &params)?;
                 // An offset surface is no longer the field's iso-surface: its hits stay the

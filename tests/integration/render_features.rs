@@ -205,3 +205,40 @@ fn lattice_files_render_without_resampling() {
     assert!(error < 0.3, "{centre} vs {}", eye_dist - 10.0);
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Samples only: a synthetic volume on CC and the same samples given as a raw f32 file
+/// render the same image, depth and normals.
+#[test]
+fn a_synthetic_volume_renders_as_its_samples_in_a_file() {
+    use latticeray::volume::synthetic::{sample_on_cubic, SyntheticSpec};
+    let synthetic =
+        json!({"kind": "torus", "size": [40, 40, 40], "major_radius": 12, "minor_radius": 5});
+    let spec = SyntheticSpec::from_json(&synthetic.to_string()).unwrap();
+    let samples = sample_on_cubic(&spec);
+    let dir = std::env::temp_dir().join(format!("latticeray-samples-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("torus.f32");
+    let bytes: Vec<u8> = samples.data.iter().flat_map(|v| v.to_le_bytes()).collect();
+    std::fs::write(&path, &bytes).unwrap();
+    let scene = |volume: Value| {
+        json!({
+            "volume": volume,
+            "lattice": {"kind": "cc", "density": 1},
+            "camera": {"eye": [70, -50, 60], "target": [19.5, 19.5, 19.5], "fov_deg": 35},
+            "image": {"width": 64, "height": 64},
+            "outputs": ["color", "depth", "normal"]
+        })
+    };
+    let from_spec = render(&scene(json!({"synthetic": synthetic})));
+    let from_file = render(&scene(
+        json!({"file": {"path": path, "dims": [40, 40, 40], "dtype": "f32"}}),
+    ));
+    std::fs::remove_dir_all(&dir).ok();
+    assert!(from_spec.stats.hits > 500, "{:?}", from_spec.stats.hits);
+    assert_eq!(
+        from_spec.frame.png_bytes().unwrap(),
+        from_file.frame.png_bytes().unwrap()
+    );
+    assert_eq!(from_spec.frame.depth, from_file.frame.depth);
+    assert_eq!(from_spec.frame.normal, from_file.frame.normal);
+}
