@@ -9,10 +9,12 @@ FROM rust:1-slim-bookworm AS build
 WORKDIR /src
 # Dependencies first, in their own layer: placeholder sources with the same targets.
 COPY Cargo.toml Cargo.lock ./
-RUN mkdir -p src benches \
+# The test binary's placeholder stays: Cargo.toml names it, and the image builds no tests.
+RUN mkdir -p src benches tests/integration \
  && echo 'fn main() {}' > src/main.rs \
  && touch src/lib.rs \
- && for b in tracers resample surface render; do echo 'fn main() {}' > "benches/$b.rs"; done \
+ && echo 'fn main() {}' > tests/integration/main.rs \
+ && for b in tracers resample surface render reconstruction; do echo 'fn main() {}' > "benches/$b.rs"; done \
  && cargo build --release --locked --bin latticeray \
  && rm -rf src benches
 COPY src ./src
