@@ -217,12 +217,16 @@ impl Surface {
         self.model(self.band.slot(p)?)?.normal([0.0; 3])
     }
 
-    /// Bytes of the band (coefficients, look-up and the model cache) and of the trace
-    /// cells (object bits and band slots).
+    /// Bytes of the band (coefficients, look-up, the model cache and the reconstruction
+    /// the hits are refined on) and of the trace cells (object bits and band slots).
     pub fn bytes(&self) -> (usize, usize) {
         let models = self.models.capacity() * std::mem::size_of::<OnceLock<Option<LocalModel>>>();
+        let reconstruction = self
+            .reconstruction
+            .as_ref()
+            .map_or(0, Reconstruction::bytes);
         (
-            self.band.bytes() + models + self.model_fit.bytes(),
+            self.band.bytes() + models + self.model_fit.bytes() + reconstruction,
             self.cells.bytes(),
         )
     }

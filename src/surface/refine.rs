@@ -53,6 +53,11 @@ impl Reconstruction {
         }
     }
 
+    /// Bytes of the field's coefficients.
+    pub fn bytes(&self) -> usize {
+        self.field.bytes()
+    }
+
     fn inside_box(&self, x: [f64; 3]) -> bool {
         (0..3).all(|a| (0.0..=self.world_max[a]).contains(&x[a]))
     }
@@ -86,13 +91,16 @@ impl Reconstruction {
             if !(lo..=hi).contains(&t) {
                 return None;
             }
+            // Converged: the last step moved the point by under 1e-5 cube sides, so the
+            // gradient just evaluated is the crossing's, with no evaluation more.
             if step.abs() <= CONVERGED * self.reach {
-                let x = at(origin, dir, t);
-                if !self.inside_box(x) {
+                if !self.inside_box(at(origin, dir, t)) {
                     return None;
                 }
-                let normal = outward(self.field.value_gradient(x).1)?;
-                return Some(Crossing { t, normal });
+                return Some(Crossing {
+                    t,
+                    normal: outward(g)?,
+                });
             }
         }
         None

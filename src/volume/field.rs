@@ -7,6 +7,11 @@ pub trait ScalarField: Send + Sync {
     fn value(&self, x: [f64; 3]) -> f64 {
         self.value_gradient(x).0
     }
+
+    /// Bytes the field holds (coefficients); 0 for a field given by a formula.
+    fn bytes(&self) -> usize {
+        0
+    }
 }
 
 /// An analytic synthetic field seen as a `ScalarField`.
@@ -30,6 +35,10 @@ impl ScalarField for super::bspline::BSpline {
     fn value(&self, x: [f64; 3]) -> f64 {
         super::bspline::BSpline::value(self, x)
     }
+
+    fn bytes(&self) -> usize {
+        super::bspline::BSpline::bytes(self)
+    }
 }
 
 impl ScalarField for super::reconstruction::LatticeSpline {
@@ -39,5 +48,9 @@ impl ScalarField for super::reconstruction::LatticeSpline {
 
     fn value(&self, x: [f64; 3]) -> f64 {
         super::reconstruction::LatticeSpline::value(self, x)
+    }
+
+    fn bytes(&self) -> usize {
+        super::reconstruction::LatticeSpline::bytes(self)
     }
 }
