@@ -14,7 +14,7 @@ use crate::lattice::{
     clip_ray_to_box_inverse, nearest, CellWalk, DiscreteLine, LatticeError, TracePoint, Tracer,
 };
 
-use super::{LocalModel, Surface};
+use super::{LocalModel, Surface, TraceCell};
 
 /// How far (cube sides) from a visited cell's centre its model's root is looked for: a
 /// little past the 2.1 the model was fitted over, so the first band cell a ray meets
@@ -31,6 +31,18 @@ struct Entry {
     t_in: f64,
     point: [i64; 3],
     slot: Option<usize>,
+}
+
+impl Entry {
+    /// The trace stepping into object cell `cell` at `tp`, from a cell it entered at t_out.
+    fn at(t_out: f64, tp: TracePoint, cell: TraceCell) -> Entry {
+        Entry {
+            t_out,
+            t_in: tp.t,
+            point: tp.point,
+            slot: cell.slot(),
+        }
+    }
 }
 
 /// A ray's first hit: distance along the unit direction, world point, outward normal.
@@ -204,24 +216,15 @@ impl<'a> HitFinder<'a> {
         // root: at the next step the same cell comes back as `prev`, and solving it again
         // would give the same answer.
         let mut unsolved = None;
-        // Where the ray entered object cells without a root: a ray that goes on from there
-        // into an interior cell has passed the surface.
-        let mut entry: Option<Entry> = None;
         if cell.is_object() || cell.is_band() {
             if let Some(hit) = self.solve_around((first.point, cell.slot()), None, origin, dir) {
                 return (Some(hit), 0);
             }
             unsolved = Some(first.point);
         }
-        if cell.is_object() {
-            let e = Entry {
-                t_out: first.t,
-                t_in: first.t,
-                point: first.point,
-                slot: cell.slot(),
-            };
-            entry = Some(e);
-        }
+        // Where the ray entered object cells without a root: a ray that goes on from there
+        // into an interior cell has passed the surface.
+        let mut entry = cell.is_object().then(|| Entry::at(first.t, first, cell));
         let (mut prev, mut prev_t, mut prev_cell, mut steps) = (first.point, first.t, cell, 0);
         for tp in trace {
             steps += 1;
@@ -244,12 +247,7 @@ impl<'a> HitFinder<'a> {
             }
             entry = match (cell.is_object(), entry) {
                 (false, _) => None,
-                (true, None) => Some(Entry {
-                    t_out: prev_t,
-                    t_in: tp.t,
-                    point: tp.point,
-                    slot: cell.slot(),
-                }),
+                (true, None) => Some(Entry::at(prev_t, tp, cell)),
                 // An interior cell (object, no face on the surface): the ray is inside, so
                 // it met the surface where it entered. A ray that only grazes band cells
                 // is left to the smooth surface, which decides silhouettes.
