@@ -30,11 +30,7 @@ fn ct_like(n: usize) -> CubicVolume {
             }
         }
     }
-    CubicVolume {
-        dims: [n; 3],
-        spacing: [1.0; 3],
-        data,
-    }
+    CubicVolume::new([n; 3], [1.0; 3], data)
 }
 
 fn report(name: &str, v: &CubicVolume, kind: LatticeKind, density: f64, gradient: bool) {

@@ -3,6 +3,10 @@
 //! free of a wrapper; each function is a few operations, inlined into its hot callers, and
 //! evaluated in the order written (x, then y, then z) so results never depend on who calls.
 
+mod affine;
+
+pub use affine::Affine;
+
 /// a + b.
 #[inline]
 pub fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {

@@ -10,6 +10,7 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
+use crate::geometry::Affine;
 use crate::render::Frame;
 use crate::surface::Surface;
 use crate::volume::synthetic::SyntheticSpec;
@@ -105,6 +106,10 @@ pub trait CacheHook {
     /// loaded: it gives the scene's default iso and the truth the frame is compared with.
     fn synthetic(&self) -> Option<&SyntheticSpec>;
 
+    /// Where the job's volume sits in scanner space (world → RAS), known before anything
+    /// is loaded: a camera given in scanner space is carried into the world by its inverse.
+    fn to_scanner(&self) -> Affine;
+
     /// The job's input volume. Called at most once per job, only when a stage has to be
     /// computed, and (like `stage`) on the driver's thread, never inside `install`.
     fn load(&self) -> Result<Loaded, Self::Error>;
@@ -141,6 +146,10 @@ impl CacheHook for NoCache<'_> {
 
     fn synthetic(&self) -> Option<&SyntheticSpec> {
         self.input.synthetic()
+    }
+
+    fn to_scanner(&self) -> Affine {
+        self.input.to_scanner()
     }
 
     fn load(&self) -> Result<Loaded, JobError> {
@@ -277,6 +286,7 @@ pub fn run_stages<C: CacheHook>(
     }
     let prepared = Prepared {
         synthetic,
+        to_scanner: hook.to_scanner(),
         iso,
         samples: lattice.volume.grid.layout().len(),
         surface: &surface.surface,

@@ -2,6 +2,7 @@
 
 use std::sync::Arc;
 
+use crate::geometry::Affine;
 use crate::volume::ingest::{load_path, read_lattice_raw, RawSpec};
 use crate::volume::synthetic::SyntheticSpec;
 use crate::volume::{CubicVolume, LatticeVolume};
@@ -31,6 +32,15 @@ impl VolumeInput {
                 let h = v.lattice.unit_length();
                 hi.map(|c| c as f64 * h)
             }
+        }
+    }
+
+    /// World → scanner RAS: the file's placement for a cubic input, the identity for
+    /// synthetic volumes and lattice files (whose world is their scanner space).
+    pub fn to_scanner(&self) -> Affine {
+        match self {
+            VolumeInput::Cubic(v) => v.to_scanner,
+            VolumeInput::Synthetic(_) | VolumeInput::Lattice(_) => Affine::IDENTITY,
         }
     }
 

@@ -7,8 +7,9 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
+use crate::geometry::Affine;
 use crate::render::raycast::{render, RenderOptions};
-use crate::render::{Camera, Lights};
+use crate::render::{Camera, CameraSpace, LightSpec, Lights};
 use crate::surface::{
     Estimator, EstimatorSource, MomentOperator, Reconstruction, Surface, SurfaceParams,
 };
@@ -134,6 +135,8 @@ pub fn build_surface(
 pub(super) struct Prepared<'a> {
     /// The analytic volume, when the input is synthetic (for the errors against it).
     pub synthetic: Option<&'a SyntheticSpec>,
+    /// World → scanner RAS of the volume, for a camera given in scanner space.
+    pub to_scanner: Affine,
     /// The iso-value the surface was built at.
     pub iso: f64,
     /// Samples of the lattice volume the surface was built on.
@@ -144,6 +147,39 @@ pub(super) struct Prepared<'a> {
     pub skipped: BTreeMap<String, String>,
     /// Stages taken from a cache.
     pub cached: Vec<String>,
+}
+
+/// Largest deviation of LLᵀ from the identity for which a scanner placement counts as
+/// rigid: float32 header fields carry about 1e-7 of rounding.
+const RIGID_TOLERANCE: f64 = 1e-4;
+
+/// The scene's camera and lights in the world. With `"space": "scanner"` both are given
+/// in scanner RAS and carried into the world by the inverse of the volume's placement,
+/// which must be rigid so that the image keeps its angles and the depth its millimetres.
+fn camera_and_lights(scene: &Scene, to_scanner: &Affine) -> Result<(Camera, Lights), JobError> {
+    let camera = Camera::new(&scene.camera, scene.image.width, scene.image.height)?;
+    if scene.camera.space == CameraSpace::World {
+        return Ok((camera, Lights::new(&scene.lights)?));
+    }
+    let to_world = to_scanner
+        .inverse()
+        .filter(|m| m.is_rigid(RIGID_TOLERANCE))
+        .ok_or_else(|| {
+            JobError::Unsupported(format!(
+                "a camera in scanner space needs a rigid placement of the volume (rotation, \
+                 reflection, translation), but its to_scanner is {:?}: use a world camera",
+                to_scanner.rows4()
+            ))
+        })?;
+    let lights: Vec<LightSpec> = scene
+        .lights
+        .iter()
+        .map(|l| LightSpec {
+            direction: to_world.apply_vector(l.direction),
+            ..*l
+        })
+        .collect();
+    Ok((camera.placed(&to_world), Lights::new(&lights)?))
 }
 
 /// How a scene renders, with the depth and normal buffers or without.
@@ -175,6 +211,7 @@ pub(super) fn render_prepared(
 ) -> Result<JobOutput, JobError> {
     let Prepared {
         synthetic: synthetic_spec,
+        to_scanner,
         iso,
         samples,
         surface,
@@ -183,8 +220,7 @@ pub(super) fn render_prepared(
         cached,
     } = prepared;
     let t = Instant::now();
-    let camera = Camera::new(&scene.camera, scene.image.width, scene.image.height)?;
-    let lights = Lights::new(&scene.lights)?;
+    let (camera, lights) = camera_and_lights(scene, &to_scanner)?;
     let wants = |k: OutputKind| scene.outputs.contains(&k);
     let synthetic = synthetic_spec.is_some();
     // The errors against the truth need both buffers; they are dropped again below when

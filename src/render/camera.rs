@@ -7,10 +7,12 @@
 //! sy = (1 − 2y/H)·s, with s = tan(fov/2) (perspective) or h/2 (orthographic).
 //! Perspective: origin eye, direction normalize(f + sx·r + sy·u).
 //! Orthographic: origin eye + sx·r + sy·u, direction f.
+//! A camera given in scanner space (`"space": "scanner"`) is built there and then carried
+//! into the world rigidly (`placed`), so its image is the one seen in the patient's frame.
 
 use serde::{Deserialize, Serialize};
 
-use crate::geometry::{add, at, cross, dot, is_finite, length, normalize, scale, sub};
+use crate::geometry::{add, at, cross, dot, is_finite, length, normalize, scale, sub, Affine};
 
 use super::RenderError;
 
@@ -24,6 +26,23 @@ pub enum Projection {
     #[default]
     Perspective,
     Orthographic,
+}
+
+/// The frame a camera's `eye`, `target` and `up` are given in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CameraSpace {
+    /// The contract's world (index × spacing).
+    #[default]
+    World,
+    /// The scanner's RAS space (mm) the volume's file places its samples in.
+    Scanner,
+}
+
+impl CameraSpace {
+    fn is_world(&self) -> bool {
+        *self == CameraSpace::World
+    }
 }
 
 /// The scene's `"camera"` object. `up` defaults to +z, `projection` to perspective;
@@ -42,6 +61,8 @@ pub struct CameraSpec {
     pub fov_deg: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub height: Option<f64>,
+    #[serde(default, skip_serializing_if = "CameraSpace::is_world")]
+    pub space: CameraSpace,
 }
 
 fn default_up() -> [f64; 3] {
@@ -188,6 +209,19 @@ impl Camera {
         self.projection
     }
 
+    /// This camera carried by a rigid map (rotation, reflection, translation) from the
+    /// frame it was given in to the world. A reflection turns the basis left-handed in the
+    /// world, which is what keeps the image unmirrored.
+    pub fn placed(&self, to_world: &Affine) -> Camera {
+        Camera {
+            eye: to_world.apply_point(self.eye),
+            forward: to_world.apply_vector(self.forward),
+            right: to_world.apply_vector(self.right),
+            up: to_world.apply_vector(self.up),
+            ..*self
+        }
+    }
+
     /// The ray through the centre of pixel (i, j), i from the left, j from the top.
     pub fn pixel_ray(&self, i: u32, j: u32) -> Ray {
         self.ray_at(f64::from(i) + 0.5, f64::from(j) + 0.5)
@@ -305,6 +339,7 @@ mod tests {
             projection: Projection::Perspective,
             fov_deg: Some(90.0),
             height: None,
+            space: CameraSpace::World,
         }
     }
 

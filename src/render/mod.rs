@@ -16,7 +16,7 @@ pub mod shading;
 
 pub use antialias::{Antialias, EdgeThresholds};
 pub use atomic::write_atomic;
-pub use camera::{Camera, CameraSpec, Projection, Ray};
+pub use camera::{Camera, CameraSpace, CameraSpec, Projection, Ray};
 pub use error::RenderError;
 pub use footprint::BlockFootprint;
 pub use outputs::Frame;

@@ -15,6 +15,7 @@ use std::sync::Arc;
 use sha2::{Digest, Sha256};
 use thiserror::Error;
 
+use crate::geometry::Affine;
 use crate::job::driver::{run_stages, CacheHook, Loaded, Origin, Stage, StageValue};
 use crate::job::scene::VolumeSpec;
 use crate::job::{JobError, JobOutput, Progress, Scene, VolumeInput};
@@ -90,7 +91,11 @@ fn load_samples(state: &AppState, record: &VolumeRecord) -> Result<CubicVolume, 
         endian: Endian::Little,
         spacing: record.spacing,
     };
-    Ok(read_raw(reader, &spec).map_err(JobError::from)?)
+    let volume = read_raw(reader, &spec).map_err(JobError::from)?;
+    Ok(CubicVolume {
+        to_scanner: record.to_scanner,
+        ..volume
+    })
 }
 
 /// A job's stages against the service's stage cache: values are kept under the content
@@ -109,6 +114,13 @@ impl CacheHook for CachedStages<'_> {
         match &self.source {
             Source::Synthetic(spec) => Some(spec),
             Source::Samples(_) => None,
+        }
+    }
+
+    fn to_scanner(&self) -> Affine {
+        match &self.source {
+            Source::Synthetic(_) => Affine::IDENTITY,
+            Source::Samples(record) => record.to_scanner,
         }
     }
 

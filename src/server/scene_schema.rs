@@ -225,6 +225,14 @@ pub fn scene() -> Schema {
                             "height",
                             s(positive("orthographic: view height, world units")),
                         ),
+                        (
+                            "space",
+                            s(one_of_strings(
+                                &["world", "scanner"],
+                                "default world; scanner: eye, target, up and the lights in \
+                                 the volume's scanner RAS space (mm)",
+                            )),
+                        ),
                     ],
                     &["eye", "target"],
                 )),

@@ -27,6 +27,9 @@ pub struct VolumeView {
     pub synthetic: Option<serde_json::Value>,
     /// Milliseconds since the Unix epoch.
     pub created_ms: i64,
+    /// The 4×4 matrix (row-major) from the world (index × spacing) to the scanner's RAS
+    /// space in mm, as the file placed its samples; the identity when it names none.
+    pub to_scanner: [[f64; 4]; 4],
 }
 
 impl VolumeView {
@@ -44,6 +47,7 @@ impl VolumeView {
             kind: kind.to_string(),
             synthetic,
             created_ms: v.created_ms,
+            to_scanner: v.to_scanner.rows4(),
         }
     }
 }

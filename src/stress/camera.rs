@@ -161,11 +161,11 @@ fn fov_and_size_cases() -> Vec<StressCase> {
 
 /// MAX_IMAGE_SIDE² over a 2×2×2 volume seen small (colour only: ~200 MB of pixels).
 fn largest_image_case() -> StressCase {
-    let volume = CubicVolume {
-        dims: [2, 2, 2],
-        spacing: [1.0; 3],
-        data: vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
-    };
+    let volume = CubicVolume::new(
+        [2, 2, 2],
+        [1.0; 3],
+        vec![1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+    );
     let scene = json!({
         "lattice": {"kind": "bcc"},
         "camera": {"eye": [8, -6, 5], "target": [0.5, 0.5, 0.5], "fov_deg": 30},

@@ -23,11 +23,7 @@ fn cubic(dims: [usize; 3], f: impl Fn(usize, usize, usize) -> f32) -> CubicVolum
             }
         }
     }
-    CubicVolume {
-        dims,
-        spacing: [1.0; 3],
-        data,
-    }
+    CubicVolume::new(dims, [1.0; 3], data)
 }
 
 /// A scene looking at the box of `dims` (spacing 1) from outside, at a diagonal.

@@ -1,3 +1,5 @@
+use crate::geometry::Affine;
+
 /// A scalar volume on a cubic grid: sample (i, j, k) at world (i·sx, j·sy, k·sz), stored
 /// x fastest, then y, then z. Values are f32 whatever the file's type.
 #[derive(Debug, Clone, PartialEq)]
@@ -5,9 +7,22 @@ pub struct CubicVolume {
     pub dims: [usize; 3],
     pub spacing: [f64; 3],
     pub data: Vec<f32>,
+    /// From the world to the scanner's RAS space (mm), as the file placed its samples: the
+    /// identity for data that names no scanner space.
+    pub to_scanner: Affine,
 }
 
 impl CubicVolume {
+    /// Samples with no scanner placement: their world is their scanner space.
+    pub fn new(dims: [usize; 3], spacing: [f64; 3], data: Vec<f32>) -> Self {
+        CubicVolume {
+            dims,
+            spacing,
+            data,
+            to_scanner: Affine::IDENTITY,
+        }
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.data.len()

@@ -79,6 +79,9 @@ pub enum VolumeError {
     NrrdHeader { line: usize, message: String },
     #[error("NIfTI header: {0}")]
     NiftiHeader(String),
+    /// A file's placement in scanner space that cannot be used.
+    #[error("scanner placement: {0}")]
+    BadPlacement(String),
     #[error(
         "cannot tell the format of {what}: it is neither NIfTI-1 (.nii, .nii.gz) nor NRRD \
          (.nrrd), so raw data needs dims, dtype, endian and spacing"

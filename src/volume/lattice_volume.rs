@@ -19,10 +19,12 @@ impl LatticeVolume {
             return None;
         };
         let at_zero = layout.lo() == [0; 3] && self.lattice.origin() == [0.0; 3];
-        (self.lattice.kind == LatticeKind::Cc && at_zero).then(|| CubicVolume {
-            dims: coset.dims,
-            spacing: [self.lattice.spacing(); 3],
-            data: self.grid.data().to_vec(),
+        (self.lattice.kind == LatticeKind::Cc && at_zero).then(|| {
+            CubicVolume::new(
+                coset.dims,
+                [self.lattice.spacing(); 3],
+                self.grid.data().to_vec(),
+            )
         })
     }
 }

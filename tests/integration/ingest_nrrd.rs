@@ -113,6 +113,8 @@ fn comments_pairs_crlf_and_other_fields_are_skipped() {
     assert_eq!(offset, bytes.len());
     assert_eq!(h.dims, DIMS);
     assert_eq!(h.spacing, [0.5, 1.5, 2.0]);
+    // World (0.5, 0, 0) is index (1, 0, 0): LPS (0.5, 2, 3), so RAS (−0.5, −2, 3).
+    assert_eq!(h.to_scanner.apply_point([0.5, 0.0, 0.0]), [-0.5, -2.0, 3.0]);
     assert_eq!(h.encoding, NrrdEncoding::Raw);
     bytes.extend([9u8; 24]);
     assert_eq!(parse_bytes(&bytes, None).unwrap().data, vec![9.0; 24]);
@@ -231,35 +233,53 @@ fn non_3d_files_are_refused() {
 }
 
 #[test]
-fn oblique_or_non_spatial_directions_are_refused() {
-    for (dirs, want) in [
-        (
-            "space directions: (1,0.5,0) (0,1,0) (0,0,1)",
-            "only axis-aligned",
-        ),
-        (
-            "space directions: (0,1,0) (1,0,0) (0,0,1)",
-            "only axis-aligned",
-        ),
-        (
-            "space directions: none (0,1,0) (0,0,1)",
-            "space direction 1 must be a vector",
-        ),
-        ("space directions: (1,0,0) (0,1,0)", "three vectors"),
-    ] {
-        let h = header(&[
+fn oblique_directions_place_the_samples_and_broken_ones_are_refused() {
+    let with = |dirs: &str| {
+        header(&[
             "type: uchar",
             "dimension: 3",
             "sizes: 1 1 1",
+            "space: RAS",
             dirs,
             "encoding: raw",
-        ]);
-        let err = parse_nrrd_header(&h).unwrap_err().to_string();
-        assert!(
-            err.contains("line 5") && err.contains(want),
-            "{dirs}: {err}"
-        );
+        ])
+    };
+    // Index axes rotated 90° about z and scaled: i goes along +y (2 mm), j along −x (1 mm).
+    let (h, _) = parse_nrrd_header(&with("space directions: (0,2,0) (-1,0,0) (0,0,3)")).unwrap();
+    assert_eq!(h.spacing, [2.0, 1.0, 3.0]);
+    assert_eq!(h.to_scanner.apply_point([2.0, 1.0, 3.0]), [-1.0, 2.0, 3.0]);
+    for (dirs, want) in [
+        (
+            "space directions: none (0,1,0) (0,0,1)",
+            "line 6: space direction 1 must be a non-zero vector",
+        ),
+        (
+            "space directions: (0,0,0) (0,1,0) (0,0,1)",
+            "line 6: space direction 1 must be a non-zero vector",
+        ),
+        (
+            "space directions: (1,0,0) (0,1,0)",
+            "line 6: space directions must be three",
+        ),
+        (
+            "space directions: (1,0,0) (2,0,0) (0,0,1)",
+            "not an invertible finite map",
+        ),
+    ] {
+        let err = parse_nrrd_header(&with(dirs)).unwrap_err().to_string();
+        assert!(err.contains(want), "{dirs}: {err}");
     }
+    let err = parse_nrrd_header(&header(&[
+        "type: uchar",
+        "space: posterior-left",
+        "encoding: raw",
+    ]))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("line 3") && err.contains("left-posterior-superior"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -21,6 +21,7 @@ mod render_outputs;
 mod render_properties;
 mod resample_lattice;
 mod resample_spline;
+mod scanner_space;
 mod scene_parse;
 mod server_api;
 mod server_openapi;

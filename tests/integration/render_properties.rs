@@ -3,7 +3,9 @@
 use latticeray::geometry::{dot, length, normalize, sub};
 use latticeray::render::antialias::sample_positions;
 use latticeray::render::shading::to_rgb8;
-use latticeray::render::{shade, Camera, CameraSpec, LightSpec, Lights, Material, Projection};
+use latticeray::render::{
+    shade, Camera, CameraSpace, CameraSpec, LightSpec, Lights, Material, Projection,
+};
 use proptest::prelude::*;
 
 fn vec3(range: f64) -> impl Strategy<Value = [f64; 3]> {
@@ -21,6 +23,7 @@ proptest! {
     ) {
         let spec = CameraSpec {
             eye, target, up, projection: Projection::Perspective, fov_deg: Some(fov), height: None,
+            space: CameraSpace::World,
         };
         // Random eye/target/up may be degenerate (rejected: tested elsewhere).
         let Ok(camera) = Camera::new(&spec, w, h) else {
@@ -46,6 +49,7 @@ proptest! {
     ) {
         let spec = CameraSpec {
             eye, target, up, projection: Projection::Orthographic, fov_deg: None, height: Some(height),
+            space: CameraSpace::World,
         };
         let Ok(camera) = Camera::new(&spec, w, h) else {
             return Err(TestCaseError::reject("degenerate camera"));

@@ -24,11 +24,7 @@ fn sample(dims: [usize; 3], spacing: [f64; 3], f: impl Fn([f64; 3]) -> f64) -> C
             }
         }
     }
-    CubicVolume {
-        dims,
-        spacing,
-        data,
-    }
+    CubicVolume::new(dims, spacing, data)
 }
 
 /// A smooth field with detail at a few samples' scale, values in about [0, 200].
@@ -175,11 +171,7 @@ fn other_cc_targets_are_interpolated() {
 
 #[test]
 fn a_single_sample_resamples_to_a_constant() {
-    let v = CubicVolume {
-        dims: [1, 1, 1],
-        spacing: [1.0; 3],
-        data: vec![42.0],
-    };
+    let v = CubicVolume::new([1, 1, 1], [1.0; 3], vec![42.0]);
     for kind in LatticeKind::ALL {
         let r = resample(&v, kind, 2.0, true).unwrap();
         assert_eq!(r.volume.grid.data(), &[42.0]);
@@ -221,11 +213,7 @@ fn bad_inputs_get_clear_errors() {
     short.data.truncate(10);
     let err = resample(&short, LatticeKind::Bcc, 1.0, false).unwrap_err();
     assert!(matches!(err, VolumeError::ShapeMismatch { .. }), "{err}");
-    let empty = CubicVolume {
-        dims: [0, 0, 0],
-        spacing: [1.0; 3],
-        data: vec![],
-    };
+    let empty = CubicVolume::new([0, 0, 0], [1.0; 3], vec![]);
     assert!(resample(&empty, LatticeKind::Cc, 1.0, false).is_err());
     let mut flat = v;
     flat.spacing = [1.0, f64::NAN, 1.0];
@@ -244,7 +232,7 @@ proptest! {
         kind in 0usize..3, density in 0.2f64..3.0, c in -1000.0f32..1000.0,
     ) {
         let data = vec![c; nx * ny * nz];
-        let v = CubicVolume { dims: [nx, ny, nz], spacing: [sx, sy, sz], data };
+        let v = CubicVolume::new([nx, ny, nz], [sx, sy, sz], data);
         let r = resample(&v, LatticeKind::ALL[kind], density, true).unwrap();
         prop_assert!(!r.volume.grid.data().is_empty());
         for value in r.volume.grid.data() {

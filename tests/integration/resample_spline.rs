@@ -13,11 +13,7 @@ fn sample(dims: [usize; 3], spacing: [f64; 3], f: impl Fn([f64; 3]) -> f64) -> C
             }
         }
     }
-    CubicVolume {
-        dims,
-        spacing,
-        data,
-    }
+    CubicVolume::new(dims, spacing, data)
 }
 
 fn world(ijk: [usize; 3], spacing: [f64; 3]) -> [f64; 3] {

@@ -201,6 +201,7 @@ fn store_upload(
         bytes: volume.len() as u64 * 4,
         source: VolumeSource::Samples,
         created_ms: now_ms(),
+        to_scanner: volume.to_scanner,
     };
     state.store.put_volume(&record)?;
     Ok(VolumeView::of(&record))

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
+use crate::geometry::Affine;
 use crate::volume::synthetic::SyntheticSpec;
 
 /// A job's life: queued → running → succeeded | failed | canceled (a restart puts
@@ -59,6 +60,8 @@ pub struct VolumeRecord {
     pub bytes: u64,
     pub source: VolumeSource,
     pub created_ms: i64,
+    /// World → scanner RAS, as the uploaded file placed its samples.
+    pub to_scanner: Affine,
 }
 
 impl VolumeRecord {
@@ -71,6 +74,7 @@ impl VolumeRecord {
             bytes: 0,
             source: VolumeSource::Synthetic(spec),
             created_ms,
+            to_scanner: Affine::IDENTITY,
         }
     }
 

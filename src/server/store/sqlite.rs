@@ -8,6 +8,7 @@ use std::sync::{Mutex, MutexGuard};
 use rusqlite::{params, Connection, OptionalExtension, Row};
 
 use super::{JobRecord, JobStatus, Store, VolumeRecord, VolumeSource};
+use crate::geometry::Affine;
 use crate::server::error::StoreError;
 use crate::volume::synthetic::SyntheticSpec;
 
@@ -22,7 +23,8 @@ CREATE TABLE IF NOT EXISTS volumes (
     spacing    TEXT NOT NULL,
     bytes      INTEGER NOT NULL,
     synthetic  TEXT,
-    created_ms INTEGER NOT NULL
+    created_ms INTEGER NOT NULL,
+    to_scanner TEXT
 );
 CREATE TABLE IF NOT EXISTS jobs (
     seq             INTEGER PRIMARY KEY AUTOINCREMENT,
@@ -38,6 +40,18 @@ CREATE INDEX IF NOT EXISTS jobs_status ON jobs (status, seq);
 ";
 
 const JOB_COLUMNS: &str = "id, status, scene, error, stats, created_ms";
+
+/// Adds `volumes.to_scanner` to a store written without it (its volumes keep NULL: the
+/// identity placement).
+fn add_scanner_column(conn: &Connection) -> Result<(), StoreError> {
+    let has: bool = conn
+        .prepare("SELECT 1 FROM pragma_table_info('volumes') WHERE name = 'to_scanner'")?
+        .exists([])?;
+    if !has {
+        conn.execute_batch("ALTER TABLE volumes ADD COLUMN to_scanner TEXT")?;
+    }
+    Ok(())
+}
 
 fn corrupt(id: &str, problem: impl ToString) -> StoreError {
     StoreError::Corrupt {
@@ -70,6 +84,7 @@ impl SqliteStore {
         conn.pragma_update(None, "synchronous", "FULL")?;
         conn.busy_timeout(std::time::Duration::from_secs(5))?;
         conn.execute_batch(SCHEMA)?;
+        add_scanner_column(&conn)?;
         Ok(SqliteStore {
             conn: Mutex::new(conn),
         })
@@ -100,10 +115,20 @@ impl Store for SqliteStore {
         };
         let dims = serde_json::to_string(&v.dims).map_err(|e| corrupt(&v.id, e))?;
         let spacing = serde_json::to_string(&v.spacing).map_err(|e| corrupt(&v.id, e))?;
+        let to_scanner = serde_json::to_string(&v.to_scanner).map_err(|e| corrupt(&v.id, e))?;
         let n = self.conn().execute(
-            "INSERT OR IGNORE INTO volumes (id, dims, spacing, bytes, synthetic, created_ms)
-             VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-            params![v.id, dims, spacing, v.bytes as i64, synthetic, v.created_ms],
+            "INSERT OR IGNORE INTO volumes
+                 (id, dims, spacing, bytes, synthetic, created_ms, to_scanner)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+            params![
+                v.id,
+                dims,
+                spacing,
+                v.bytes as i64,
+                synthetic,
+                v.created_ms,
+                to_scanner
+            ],
         )?;
         Ok(n == 1)
     }
@@ -112,7 +137,8 @@ impl Store for SqliteStore {
         let row = self
             .conn()
             .query_row(
-                "SELECT dims, spacing, bytes, synthetic, created_ms FROM volumes WHERE id = ?1",
+                "SELECT dims, spacing, bytes, synthetic, created_ms, to_scanner
+                 FROM volumes WHERE id = ?1",
                 [id],
                 |r| {
                     Ok((
@@ -121,11 +147,12 @@ impl Store for SqliteStore {
                         r.get::<_, i64>(2)?,
                         r.get::<_, Option<String>>(3)?,
                         r.get::<_, i64>(4)?,
+                        r.get::<_, Option<String>>(5)?,
                     ))
                 },
             )
             .optional()?;
-        let Some((dims, spacing, bytes, synthetic, created_ms)) = row else {
+        let Some((dims, spacing, bytes, synthetic, created_ms, to_scanner)) = row else {
             return Ok(None);
         };
         let source = match synthetic {
@@ -141,6 +168,10 @@ impl Store for SqliteStore {
             bytes: bytes.max(0) as u64,
             source,
             created_ms,
+            to_scanner: match to_scanner {
+                None => Affine::IDENTITY,
+                Some(json) => serde_json::from_str(&json).map_err(|e| corrupt(id, e))?,
+            },
         }))
     }
 
@@ -239,5 +270,41 @@ impl Store for SqliteStore {
             }
         }
         Ok(counts)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_store_written_without_scanner_placements_opens_with_identity_ones() {
+        let dir = std::env::temp_dir().join(format!("latticeray-sqlite-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("old.sqlite3");
+        let _ = std::fs::remove_file(&path);
+        let old = Connection::open(&path).unwrap();
+        old.execute_batch(
+            "CREATE TABLE volumes (id TEXT PRIMARY KEY, dims TEXT NOT NULL,
+                 spacing TEXT NOT NULL, bytes INTEGER NOT NULL, synthetic TEXT,
+                 created_ms INTEGER NOT NULL);
+             INSERT INTO volumes VALUES ('vol_old', '[2,2,2]', '[1.0,1.0,1.0]', 32, NULL, 7);",
+        )
+        .unwrap();
+        drop(old);
+        let store = SqliteStore::open(&path).unwrap();
+        let v = store.volume("vol_old").unwrap().expect("the old volume");
+        assert_eq!(v.to_scanner, Affine::IDENTITY);
+        let placed = VolumeRecord {
+            id: "vol_new".into(),
+            to_scanner: Affine {
+                translation: [1.0, 2.0, 3.0],
+                ..Affine::IDENTITY
+            },
+            ..v
+        };
+        assert!(store.put_volume(&placed).unwrap());
+        assert_eq!(store.volume("vol_new").unwrap(), Some(placed));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -180,11 +180,7 @@ mod tests {
                 }
             }
         }
-        CubicVolume {
-            dims,
-            spacing,
-            data,
-        }
+        CubicVolume::new(dims, spacing, data)
     }
 
     #[test]
@@ -229,11 +225,7 @@ mod tests {
 
     #[test]
     fn bad_volumes_are_refused() {
-        let ok = CubicVolume {
-            dims: [2, 2, 2],
-            spacing: [1.0; 3],
-            data: vec![0.0; 8],
-        };
+        let ok = CubicVolume::new([2, 2, 2], [1.0; 3], vec![0.0; 8]);
         let mut short = ok.clone();
         short.data.pop();
         assert!(matches!(

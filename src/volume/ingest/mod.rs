@@ -17,6 +17,7 @@ mod nii;
 mod nrrd;
 mod raw;
 mod sample;
+mod scanner;
 
 use std::fs::File;
 use std::io::{BufReader, Read};

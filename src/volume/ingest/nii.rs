@@ -2,8 +2,8 @@
 //! 348-byte header (and detects its byte order); the samples are decoded here like every
 //! other format, so sizes, limits and errors are the same everywhere.
 //!
-//! Mapping: sample (i, j, k) goes to world (i·|pixdim₁|, j·|pixdim₂|, k·|pixdim₃|); the
-//! qform/sform orientation is not applied (the renderer works in index-aligned world).
+//! Mapping: sample (i, j, k) goes to world (i·|pixdim₁|, j·|pixdim₂|, k·|pixdim₃|), and
+//! the sform (else the qform) places that world in scanner space (`to_scanner`).
 //! scl_slope/scl_inter are applied (a slope of 0 or NaN means "no scaling", as in other
 //! readers; a NaN intercept counts as 0).
 
@@ -13,6 +13,7 @@ use ::nifti::{NiftiError, NiftiHeader, NiftiType};
 
 use super::gzip::{self, Gunzip};
 use super::sample::{self, DType, Endian, Scale};
+use super::scanner;
 use crate::volume::{CubicVolume, VolumeError};
 
 /// Length of a NIfTI-1 header.
@@ -81,9 +82,14 @@ fn decode<R: Read>(mut reader: R, name: &str) -> Result<CubicVolume, VolumeError
         ::nifti::Endianness::Little => Endian::Little,
         ::nifti::Endianness::Big => Endian::Big,
     };
+    let to_scanner = scanner::nifti_to_scanner(&header, spacing)?;
     let data = sample::read_samples(reader, count, dtype, endian, scale)
         .map_err(|f| sample::failure(name, f))?;
-    sample::finite_volume(dims, spacing, data)
+    let volume = sample::finite_volume(dims, spacing, data)?;
+    Ok(CubicVolume {
+        to_scanner,
+        ..volume
+    })
 }
 
 /// The volume's three dims: dim[0] must be 3 or more with every dim past the third 1

@@ -2,15 +2,18 @@
 //! the samples, raw or gzip-compressed.
 //!
 //! Read fields: `type`, `dimension` (must be 3), `sizes`, `spacings` or `space
-//! directions` (axis-aligned vectors only; their length is the spacing and their sign is
-//! ignored; without either the spacing is 1), `encoding` (raw, gzip), `endian` (needed for
-//! multi-byte types), `byte skip`/`line skip` (only 0). `# comments`, `key:=value` pairs
-//! and other fields are skipped. Detached data (`data file`, .nhdr) is refused.
+//! directions` (any three independent vectors: their lengths are the spacing, and with
+//! `space` and `space origin` they place the samples in scanner space; without either the
+//! spacing is 1), `encoding` (raw, gzip), `endian` (needed for multi-byte types), `byte
+//! skip`/`line skip` (only 0). `# comments`, `key:=value` pairs and other fields are
+//! skipped. Detached data (`data file`, .nhdr) is refused.
 
 use std::io::{BufRead, Read};
 
 use super::gzip::Gunzip;
 use super::sample::{self, DType, Endian, Scale};
+use super::scanner::{self, NrrdSpace, NRRD_SPACES};
+use crate::geometry::Affine;
 use crate::volume::{CubicVolume, VolumeError};
 
 /// Every NRRD file starts with these bytes, then a version digit.
@@ -39,6 +42,8 @@ pub struct NrrdHeader {
     /// Byte order of multi-byte samples (little for one-byte types, where it does not
     /// matter).
     pub endian: Endian,
+    /// From the world to scanner RAS: the identity without `space directions`.
+    pub to_scanner: Affine,
 }
 
 /// Parses the header at the start of `bytes` (up to and including the blank line that
@@ -112,7 +117,11 @@ pub(crate) fn read_nrrd_from<R: BufRead>(
         ),
     }
     .map_err(|f| sample::failure(name, f))?;
-    sample::finite_volume(header.dims, header.spacing, data)
+    let volume = sample::finite_volume(header.dims, header.spacing, data)?;
+    Ok(CubicVolume {
+        to_scanner: header.to_scanner,
+        ..volume
+    })
 }
 
 /// The header lines up to and including the first empty one (or the end of the input).
@@ -173,7 +182,9 @@ struct Fields {
     dimension: Option<(usize, usize)>,
     sizes: Option<(Vec<usize>, usize)>,
     spacings: Option<([f64; 3], usize)>,
-    directions: Option<([f64; 3], usize)>,
+    directions: Option<([[f64; 3]; 3], usize)>,
+    space: Option<NrrdSpace>,
+    origin: Option<[f64; 3]>,
     encoding: Option<NrrdEncoding>,
     endian: Option<Endian>,
 }
@@ -244,6 +255,24 @@ impl Fields {
                 dup(self.directions.is_some())?;
                 self.directions = Some((parse_directions(value, no)?, no));
             }
+            "space" => {
+                dup(self.space.is_some())?;
+                self.space = Some(NrrdSpace::parse(value).ok_or_else(|| {
+                    bad_line(
+                        no,
+                        format!("space '{value}' is not supported: supported are {NRRD_SPACES}"),
+                    )
+                })?);
+            }
+            "space origin" => {
+                dup(self.origin.is_some())?;
+                self.origin = Some(parse_vector(value).ok_or_else(|| {
+                    bad_line(
+                        no,
+                        format!("space origin must be a vector '(x,y,z)', got '{value}'"),
+                    )
+                })?);
+            }
             "encoding" => {
                 dup(self.encoding.is_some())?;
                 self.encoding = Some(match value.to_ascii_lowercase().as_str() {
@@ -285,7 +314,7 @@ impl Fields {
                     format!("'{name}: {value}' is not supported: only 0 is"),
                 ));
             }
-            _ => {} // content, kinds, centers, units, space, space origin, …: no effect here
+            _ => {} // content, kinds, centers, units, …: no effect here
         }
         Ok(())
     }
@@ -312,15 +341,23 @@ impl Fields {
                 ),
             )
         })?;
-        let spacing = match (self.spacings, self.directions) {
+        let (spacing, to_scanner) = match (self.spacings, self.directions) {
             (Some(_), Some((_, line))) => {
                 return Err(bad_line(
                     line,
                     "the header has both 'spacings' and 'space directions': give one".into(),
                 ))
             }
-            (Some((s, _)), None) | (None, Some((s, _))) => s,
-            (None, None) => [1.0; 3],
+            (Some((s, _)), None) => (s, Affine::IDENTITY),
+            (None, Some((d, _))) => (
+                scanner::direction_spacing(&d),
+                scanner::nrrd_to_scanner(
+                    self.space.unwrap_or(NrrdSpace::Ras),
+                    &d,
+                    self.origin.unwrap_or([0.0; 3]),
+                )?,
+            ),
+            (None, None) => ([1.0; 3], Affine::IDENTITY),
         };
         let endian = match self.endian {
             Some(e) => e,
@@ -333,6 +370,7 @@ impl Fields {
             spacing,
             encoding,
             endian,
+            to_scanner,
         })
     }
 }
@@ -379,8 +417,9 @@ fn parse_spacings(value: &str, no: usize) -> Result<[f64; 3], VolumeError> {
     }
 }
 
-/// The spacing from three axis-aligned direction vectors "(x,y,z) (x,y,z) (x,y,z)".
-fn parse_directions(value: &str, no: usize) -> Result<[f64; 3], VolumeError> {
+/// Three direction vectors "(x,y,z) (x,y,z) (x,y,z)": where one index step along each
+/// axis goes in space. Each must be non-zero (its length is the spacing).
+fn parse_directions(value: &str, no: usize) -> Result<[[f64; 3]; 3], VolumeError> {
     let vectors = split_vectors(value)
         .filter(|v| v.len() == 3)
         .ok_or_else(|| {
@@ -389,35 +428,23 @@ fn parse_directions(value: &str, no: usize) -> Result<[f64; 3], VolumeError> {
                 format!("space directions must be three vectors '(x,y,z)', got '{value}'"),
             )
         })?;
-    let mut spacing = [0.0; 3];
+    let mut directions = [[0.0; 3]; 3];
     for (axis, v) in vectors.iter().enumerate() {
-        let c = parse_vector(v).ok_or_else(|| {
-            bad_line(
-                no,
-                format!(
-                    "space direction {} must be a vector '(x,y,z)' of three finite numbers, \
-                     got '{v}'",
-                    axis + 1
-                ),
-            )
-        })?;
-        let along = c[axis].abs();
-        let off_axis = (0..3).any(|b| b != axis && c[b] != 0.0);
-        if off_axis || along == 0.0 {
-            return Err(bad_line(
-                no,
-                format!(
-                    "space direction {} is {v}: only axis-aligned directions (axis {} along \
-                     world {}) are supported",
-                    axis + 1,
-                    axis + 1,
-                    ["x", "y", "z"][axis]
-                ),
-            ));
-        }
-        spacing[axis] = along;
+        let c = parse_vector(v)
+            .filter(|c| c.iter().any(|&x| x != 0.0))
+            .ok_or_else(|| {
+                bad_line(
+                    no,
+                    format!(
+                        "space direction {} must be a non-zero vector '(x,y,z)' of three \
+                         finite numbers, got '{v}'",
+                        axis + 1
+                    ),
+                )
+            })?;
+        directions[axis] = c;
     }
-    Ok(spacing)
+    Ok(directions)
 }
 
 /// The entries of a vector list: each "(…)" (inner spaces allowed) or "none".

@@ -235,11 +235,7 @@ pub(crate) fn finite_volume(
     if let Some((index, value)) = first_non_finite(&data, dims) {
         return Err(VolumeError::NotFinite { index, value });
     }
-    Ok(CubicVolume {
-        dims,
-        spacing,
-        data,
-    })
+    Ok(CubicVolume::new(dims, spacing, data))
 }
 
 /// Spacing must be finite and positive on every axis.

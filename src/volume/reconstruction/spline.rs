@@ -340,11 +340,7 @@ mod tests {
     fn cc_agrees_with_the_cubic_bspline_away_from_the_faces() {
         let v = volume(LatticeKind::Cc, 1.0, [0.0; 3], [0; 3], [14; 3], smooth);
         let s = LatticeSpline::interpolate(&v).unwrap();
-        let cubic = CubicVolume {
-            dims: [15; 3],
-            spacing: [1.0; 3],
-            data: v.grid.data().to_vec(),
-        };
+        let cubic = CubicVolume::new([15; 3], [1.0; 3], v.grid.data().to_vec());
         let b = BSpline::interpolate(&cubic).unwrap();
         let mut rng = Rng(9);
         let mut by_depth = [0.0f64; 3];

@@ -37,9 +37,5 @@ pub fn sample_on_cubic(spec: &SyntheticSpec) -> CubicVolume {
                 *v = field.value([i as f64, j as f64, k as f64]) as f32;
             }
         });
-    CubicVolume {
-        dims,
-        spacing: [1.0; 3],
-        data,
-    }
+    CubicVolume::new(dims, [1.0; 3], data)
 }

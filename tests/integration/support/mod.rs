@@ -2,4 +2,5 @@
 
 pub mod ingest;
 pub mod lattice;
+pub mod nifti;
 pub mod server;
