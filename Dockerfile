@@ -7,8 +7,10 @@
 
 FROM rust:1-slim-bookworm AS build
 WORKDIR /src
-# Dependencies first, in their own layer: placeholder sources with the same targets.
+# Dependencies first, in their own layer: placeholder sources with the same targets. The
+# cargo configuration comes along: it sets the target CPU level the code is tuned for.
 COPY Cargo.toml Cargo.lock ./
+COPY .cargo ./.cargo
 # The test binary's placeholder stays: Cargo.toml names it, and the image builds no tests.
 RUN mkdir -p src benches tests/integration \
  && echo 'fn main() {}' > src/main.rs \
