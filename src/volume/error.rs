@@ -79,12 +79,15 @@ pub enum VolumeError {
     NrrdHeader { line: usize, message: String },
     #[error("NIfTI header: {0}")]
     NiftiHeader(String),
+    /// A DICOM series that cannot be read as one volume.
+    #[error("DICOM: {0}")]
+    Dicom(String),
     /// A file's placement in scanner space that cannot be used.
     #[error("scanner placement: {0}")]
     BadPlacement(String),
     #[error(
-        "cannot tell the format of {what}: it is neither NIfTI-1 (.nii, .nii.gz) nor NRRD \
-         (.nrrd), so raw data needs dims, dtype, endian and spacing"
+        "cannot tell the format of {what}: it is neither NIfTI-1 (.nii, .nii.gz), NRRD \
+         (.nrrd) nor a zip of DICOM slices, so raw data needs dims, dtype, endian and spacing"
     )]
     UnknownFormat { what: String },
     #[error("cannot read {path}: {message}")]

@@ -5,6 +5,7 @@ mod support;
 
 mod cli;
 mod examples;
+mod ingest_dicom;
 mod ingest_fuzz;
 mod ingest_lattice;
 mod ingest_nifti;

@@ -1,16 +1,19 @@
-//! Ingest of real volumes: raw sample files, NIfTI-1 (.nii, .nii.gz), NRRD (.nrrd) into a
-//! `CubicVolume` (f32 samples, x fastest), and lattice files (already on BCC/FCC) into a
-//! `LatticeVolume`.
+//! Ingest of real volumes: raw sample files, NIfTI-1 (.nii, .nii.gz), NRRD (.nrrd) and
+//! DICOM series (a directory or a zip of slices) into a `CubicVolume` (f32 samples, x
+//! fastest), and lattice files (already on BCC/FCC) into a `LatticeVolume`.
 //!
 //! Every format is decoded by the same streaming reader (`sample`), so all share the
 //! checks: dims ≥ 1, at most `MAX_SAMPLES` samples, exactly dims × sample size bytes of
 //! data (trailing bytes are an error too), finite samples, finite positive spacing.
 //! Formats are told apart by extension (`load_path`) or by magic bytes (`parse_bytes`):
 //! NRRD starts with "NRRD", NIfTI-1 has "n+1\0" at byte 344, gzip-compressed NIfTI starts
-//! with the gzip magic 1f 8b. Anything else is raw and needs a `RawSpec` (gzip is
+//! with the gzip magic 1f 8b, a zip (of DICOM slices) with "PK\3\4". A directory is a
+//! DICOM series. Anything else is raw and needs a `RawSpec` (gzip is
 //! understood inside NIfTI and NRRD only, not around raw data). A raw spec given with a
 //! NIfTI or NRRD file is ignored: the file's own header describes it.
 
+mod archive;
+mod dicom;
 mod gzip;
 mod lattice_raw;
 mod nii;
@@ -23,6 +26,7 @@ use std::fs::File;
 use std::io::{BufReader, Read};
 use std::path::Path;
 
+pub use dicom::read_dicom_series;
 pub use lattice_raw::{layout_for, read_lattice_raw};
 pub use nii::read_nifti;
 pub use nrrd::{parse_nrrd_header, read_nrrd, NrrdEncoding, NrrdHeader};
@@ -44,6 +48,8 @@ enum Sniffed {
     Nrrd,
     /// Gzip data that does not (visibly) hold a NIfTI-1 file.
     OtherGzip,
+    /// A zip: the slices of a DICOM series.
+    Zip,
     Unknown,
 }
 
@@ -53,6 +59,9 @@ fn sniff(prefix: &[u8]) -> Sniffed {
     }
     if nii::has_magic(prefix) {
         return Sniffed::Nifti;
+    }
+    if prefix.starts_with(archive::ZIP_MAGIC) {
+        return Sniffed::Zip;
     }
     if prefix.starts_with(&gzip::MAGIC) {
         let mut inner = Vec::new();
@@ -75,6 +84,7 @@ pub fn parse_bytes(bytes: &[u8], raw: Option<&RawSpec>) -> Result<CubicVolume, V
             nii::read_nifti_from(bytes, "the NIfTI data")
         }
         (Sniffed::Nrrd, _) => nrrd::read_nrrd_from(bytes, "the NRRD data"),
+        (Sniffed::Zip, _) => read_dicom_series(archive::zip_members(std::io::Cursor::new(bytes))?),
         (Sniffed::OtherGzip | Sniffed::Unknown, Some(spec)) => parse_raw(bytes, spec),
         (Sniffed::Unknown, None) => Err(VolumeError::UnknownFormat {
             what: "the data".into(),
@@ -86,6 +96,9 @@ pub fn parse_bytes(bytes: &[u8], raw: Option<&RawSpec>) -> Result<CubicVolume, V
 /// are recognised by their magic bytes like `parse_bytes`, and are otherwise raw, which
 /// needs `raw`. The file is streamed, never held whole in memory.
 pub fn load_path(path: &Path, raw: Option<&RawSpec>) -> Result<CubicVolume, VolumeError> {
+    if path.is_dir() {
+        return read_dicom_series(archive::directory_files(path)?);
+    }
     let name = path.display().to_string();
     let lower = name.to_ascii_lowercase();
     let by_name = if lower.ends_with(".nii") || lower.ends_with(".nii.gz") {
@@ -104,6 +117,7 @@ pub fn load_path(path: &Path, raw: Option<&RawSpec>) -> Result<CubicVolume, Volu
     match (by_name, raw) {
         (Sniffed::Nifti, _) | (Sniffed::OtherGzip, None) => nii::read_nifti_from(file, &name),
         (Sniffed::Nrrd, _) => nrrd::read_nrrd_from(file, &name),
+        (Sniffed::Zip, _) => read_dicom_series(archive::zip_members(file)?),
         (Sniffed::OtherGzip | Sniffed::Unknown, Some(spec)) => {
             raw::read_raw_from(file, spec, &name)
         }
