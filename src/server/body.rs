@@ -87,12 +87,9 @@ pub async fn spool(
 ) -> Result<Spooled, ApiError> {
     check_announced(headers, limit)?;
     let path = dir.join(format!("{}.upload", ids::new_job_id()));
-    let file = tokio::fs::File::create(&path).await.map_err(|e| {
-        ApiError::internal(format!(
-            "cannot create the spool file {}: {e}",
-            path.display()
-        ))
-    })?;
+    let file = tokio::fs::File::create(&path)
+        .await
+        .map_err(|e| ApiError::internal(format!("cannot create the upload's spool file: {e}")))?;
     let mut spooled = Spooled {
         path,
         bytes: 0,

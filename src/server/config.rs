@@ -41,9 +41,14 @@ pub struct ServeArgs {
     /// Largest image, in pixels (width × height).
     #[arg(long, default_value_t = 4096 * 4096)]
     pub max_image_pixels: u64,
-    /// Largest volume, in samples.
+    /// Largest volume, in samples; an upload's header is checked against it before its
+    /// samples are decoded.
     #[arg(long, default_value_t = 1 << 28)]
     pub max_volume_samples: u64,
+    /// Uploads decoded at the same time (each holds up to its decoded size in memory);
+    /// more wait their turn.
+    #[arg(long, default_value_t = 2)]
+    pub concurrent_decodes: usize,
 }
 
 /// Everything the service runs with.
@@ -59,6 +64,7 @@ pub struct Config {
     pub cache_bytes: usize,
     pub max_image_pixels: u64,
     pub max_volume_samples: u64,
+    pub concurrent_decodes: usize,
     /// The bearer token every endpoint but /healthz asks for, when set.
     pub token: Option<String>,
 }
@@ -80,6 +86,7 @@ impl Config {
             cache_bytes: usize::try_from(args.cache_mib.saturating_mul(MIB)).unwrap_or(usize::MAX),
             max_image_pixels: args.max_image_pixels,
             max_volume_samples: args.max_volume_samples,
+            concurrent_decodes: args.concurrent_decodes.max(1),
             token,
         }
     }
@@ -97,6 +104,7 @@ impl Config {
             cache_mib: 1024,
             max_image_pixels: 4096 * 4096,
             max_volume_samples: 1 << 28,
+            concurrent_decodes: 2,
         };
         let mut config = Config::from_args(&args);
         config.token = None;

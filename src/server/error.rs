@@ -53,7 +53,7 @@ impl ApiError {
         Self::new(
             StatusCode::NOT_FOUND,
             "not_found",
-            format!("no {what} with id '{id}'"),
+            format!("no {what} with id '{}'", super::ids::shown(id)),
         )
     }
 
@@ -65,6 +65,11 @@ impl ApiError {
     pub fn from_volume(e: VolumeError) -> Self {
         match e {
             VolumeError::Io { .. } => Self::internal(e.to_string()),
+            VolumeError::DecodedTooLarge { .. } => Self::new(
+                StatusCode::PAYLOAD_TOO_LARGE,
+                "decoded_too_large",
+                e.to_string(),
+            ),
             _ => Self::bad_request("invalid_volume", e.to_string()),
         }
     }
@@ -102,9 +107,10 @@ impl IntoResponse for ApiError {
 pub enum StoreError {
     #[error("database: {0}")]
     Database(#[from] rusqlite::Error),
-    #[error("file {path}: {source}")]
+    /// `what` names the blob or directory, never a path of the server's file system.
+    #[error("{what}: {source}")]
     Io {
-        path: String,
+        what: String,
         source: std::io::Error,
     },
     #[error("stored record {id} is corrupt: {problem}")]

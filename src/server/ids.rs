@@ -26,6 +26,20 @@ pub fn is_valid(id: &str, prefix: &str) -> bool {
             .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_')
 }
 
+/// Characters of a client's id or path shown in a message.
+const SHOWN_CHARS: usize = 64;
+
+/// A client's id (or path) as a message shows it: at most 64 characters, then how many
+/// there were in all.
+pub fn shown(text: &str) -> String {
+    let total = text.chars().count();
+    if total <= SHOWN_CHARS {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(SHOWN_CHARS).collect();
+    format!("{head}… ({total} characters)")
+}
+
 /// `prefix` + the first 128 bits of a finished SHA-256, in hex.
 pub fn from_digest(prefix: &str, digest: Sha256) -> String {
     let hex = format!("{:x}", digest.finalize());
@@ -58,4 +72,19 @@ pub fn now_ms() -> i64 {
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_millis() as i64)
         .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_ids_are_cut_in_messages() {
+        assert_eq!(shown("job_abc"), "job_abc");
+        let long = "x".repeat(10_000);
+        let s = shown(&long);
+        assert!(s.starts_with(&"x".repeat(64)), "{s}");
+        assert!(s.ends_with("… (10000 characters)"), "{s}");
+        assert!(s.chars().count() < 100, "{s}");
+    }
 }

@@ -14,6 +14,7 @@ mod config;
 mod error;
 mod healthcheck;
 mod ids;
+mod json_errors;
 mod live;
 mod metrics;
 mod openapi;
@@ -75,7 +76,7 @@ impl RunningServer {
 fn io_error(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> ServerError + '_ {
     move |source| {
         ServerError::Store(error::StoreError::Io {
-            path: path.display().to_string(),
+            what: path.display().to_string(),
             source,
         })
     }
@@ -113,6 +114,7 @@ fn open(config: Config) -> Result<(Arc<AppState>, rayon::ThreadPool), ServerErro
         .thread_name(|i| format!("latticeray-job-{i}"))
         .build()
         .map_err(|e| ServerError::Runtime(e.to_string()))?;
+    let config_decodes = config.concurrent_decodes;
     let state = Arc::new(AppState {
         cache: StageCache::new(config.cache_bytes),
         config,
@@ -123,6 +125,7 @@ fn open(config: Config) -> Result<(Arc<AppState>, rayon::ThreadPool), ServerErro
         metrics: Metrics::default(),
         spool_dir,
         submit: Mutex::new(()),
+        decodes: tokio::sync::Semaphore::new(config_decodes),
     });
     Ok((state, pool))
 }

@@ -22,4 +22,6 @@ pub struct AppState {
     pub spool_dir: PathBuf,
     /// Held while a job is checked against the queue's room and enqueued.
     pub submit: Mutex<()>,
+    /// One permit per upload being decoded (`--concurrent-decodes`).
+    pub decodes: tokio::sync::Semaphore,
 }

@@ -45,6 +45,16 @@ pub enum VolumeError {
         samples: u64,
         max: u64,
     },
+    #[error(
+        "the data decodes to {samples} samples ({file_bytes} bytes of samples, {} bytes \
+         as f32), more than the limit of {max_samples} samples",
+        samples * 4
+    )]
+    DecodedTooLarge {
+        samples: u64,
+        file_bytes: u64,
+        max_samples: u64,
+    },
     #[error("spacing must be three finite numbers > 0, got {0:?}")]
     BadSpacing([f64; 3]),
     #[error("sample {index:?} (i, j, k) is {value}: samples must be finite numbers")]

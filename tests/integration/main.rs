@@ -23,6 +23,7 @@ mod resample_lattice;
 mod resample_spline;
 mod scene_parse;
 mod server_api;
+mod server_errors;
 mod server_openapi;
 mod server_restart;
 mod stress_suite;

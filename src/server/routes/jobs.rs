@@ -35,7 +35,10 @@ fn check_scene(state: &AppState, scene: &Scene) -> Result<(), ApiError> {
             if !ids::is_valid(id, VOLUME_ID_PREFIX) {
                 return Err(ApiError::bad_request(
                     "invalid_scene",
-                    format!("`volume`: '{id}' is not a volume id (\"vol_\" followed by [a-z0-9_])"),
+                    format!(
+                        "`volume`: '{}' is not a volume id (\"vol_\" followed by [a-z0-9_])",
+                        ids::shown(id)
+                    ),
                 ));
             }
             let volume = state.store.volume(id)?.ok_or_else(|| {

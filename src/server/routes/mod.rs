@@ -56,6 +56,7 @@ pub fn router(state: Arc<AppState>) -> Router {
         .merge(api)
         .fallback(unknown_route)
         .method_not_allowed_fallback(method_not_allowed)
+        .layer(middleware::map_response(super::json_errors::ensure_json))
         .layer(
             TraceLayer::new_for_http()
                 .make_span_with(DefaultMakeSpan::new().level(Level::INFO))
@@ -68,7 +69,11 @@ async fn unknown_route(req: Request) -> ApiError {
     ApiError::new(
         StatusCode::NOT_FOUND,
         "not_found",
-        format!("no endpoint {} {}", req.method(), req.uri().path()),
+        format!(
+            "no endpoint {} {}",
+            req.method(),
+            super::ids::shown(req.uri().path())
+        ),
     )
 }
 
@@ -76,7 +81,11 @@ async fn method_not_allowed(req: Request) -> ApiError {
     ApiError::new(
         StatusCode::METHOD_NOT_ALLOWED,
         "method_not_allowed",
-        format!("{} is not allowed on {}", req.method(), req.uri().path()),
+        format!(
+            "{} is not allowed on {}",
+            req.method(),
+            super::ids::shown(req.uri().path())
+        ),
     )
 }
 
@@ -142,7 +151,11 @@ pub(crate) fn checked_id(id: &str, prefix: &str, what: &str) -> Result<(), ApiEr
         Err(ApiError::new(
             StatusCode::NOT_FOUND,
             "not_found",
-            format!("no {what} with id '{id}': {what} ids are \"{prefix}\" followed by [a-z0-9_]"),
+            format!(
+                "no {what} with id '{}': {what} ids are \"{prefix}\" followed by [a-z0-9_], \
+                 at most 64 characters",
+                super::ids::shown(id)
+            ),
         ))
     }
 }

@@ -19,7 +19,7 @@ use crate::server::ids::{self, now_ms, VOLUME_ID_PREFIX};
 use crate::server::state::AppState;
 use crate::server::store::{VolumeRecord, VolumeSource};
 use crate::server::views::VolumeView;
-use crate::volume::ingest::{load_path, DType, Endian, RawSpec};
+use crate::volume::ingest::{read_stream, DType, Endian, RawSpec};
 use crate::volume::synthetic::SyntheticSpec;
 use crate::volume::CubicVolume;
 
@@ -119,7 +119,8 @@ fn created(view: VolumeView) -> Response {
         (status = 400, description = "Bad query, wrong byte count, unreadable file, too \
                                       many samples.", body = ErrorBody),
         (status = 401, description = "Token missing or wrong.", body = ErrorBody),
-        (status = 413, description = "Body over the limit.", body = ErrorBody)))]
+        (status = 413, description = "Body over the limit, or a header whose samples \
+                                      decode past --max-volume-samples.", body = ErrorBody)))]
 pub async fn upload_volume(
     State(state): State<Arc<AppState>>,
     uri: Uri,
@@ -162,6 +163,12 @@ pub async fn upload_volume(
             return Err(wrong_size(spec, expected, spooled.bytes));
         }
     }
+    // Decoding holds up to the decoded size in memory: only so many at once.
+    let _decoding = state
+        .decodes
+        .acquire()
+        .await
+        .map_err(|e| ApiError::internal(format!("the decode limiter is closed: {e}")))?;
     let view = blocking(&state, move |s| store_upload(s, spooled, raw)).await?;
     Ok(created(view))
 }
@@ -186,7 +193,15 @@ fn store_upload(
     if let Some(existing) = state.store.volume(&id)? {
         return Ok(VolumeView::of(&existing));
     }
-    let volume = load_path(&spooled.path, raw.as_ref()).map_err(ApiError::from_volume)?;
+    let file = std::fs::File::open(&spooled.path)
+        .map_err(|e| ApiError::internal(format!("cannot reopen the spooled upload: {e}")))?;
+    let volume = read_stream(
+        file,
+        raw.as_ref(),
+        state.config.max_volume_samples,
+        "the upload",
+    )
+    .map_err(ApiError::from_volume)?;
     drop(spooled);
     check_samples(volume.len() as u64, state.config.max_volume_samples)?;
     state

@@ -3,7 +3,7 @@
 
 use std::fs::{self, File};
 use std::io::{BufWriter, Read, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::BlobStore;
@@ -15,16 +15,20 @@ pub struct FileBlobs {
 
 static NEXT_TEMP: AtomicU64 = AtomicU64::new(0);
 
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
+/// The error of an I/O failure on blob `key`, named by its key, never by its path.
+fn io(key: &str) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
     move |source| StoreError::Io {
-        path: path.display().to_string(),
+        what: format!("blob {key}"),
         source,
     }
 }
 
 impl FileBlobs {
     pub fn open(root: PathBuf) -> Result<FileBlobs, StoreError> {
-        fs::create_dir_all(&root).map_err(io(&root))?;
+        fs::create_dir_all(&root).map_err(|source| StoreError::Io {
+            what: "the blob directory".into(),
+            source,
+        })?;
         Ok(FileBlobs { root })
     }
 
@@ -63,7 +67,7 @@ impl BlobStore for FileBlobs {
     ) -> Result<(), StoreError> {
         let path = self.path(key)?;
         let dir = path.parent().unwrap_or(&self.root).to_path_buf();
-        fs::create_dir_all(&dir).map_err(io(&dir))?;
+        fs::create_dir_all(&dir).map_err(io(key))?;
         let temp = dir.join(format!(
             ".{}.{}.tmp",
             std::process::id(),
@@ -82,7 +86,7 @@ impl BlobStore for FileBlobs {
             // Best effort: the temporary may not exist when creating it failed.
             let _ = fs::remove_file(&temp);
         }
-        result.map_err(io(&path))
+        result.map_err(io(key))
     }
 
     fn open(&self, key: &str) -> Result<Option<Box<dyn Read + Send>>, StoreError> {
@@ -93,7 +97,7 @@ impl BlobStore for FileBlobs {
                 f,
             )))),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(io(&path)(e)),
+            Err(e) => Err(io(key)(e)),
         }
     }
 
@@ -102,7 +106,7 @@ impl BlobStore for FileBlobs {
         match fs::read(&path) {
             Ok(b) => Ok(Some(b)),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(io(&path)(e)),
+            Err(e) => Err(io(key)(e)),
         }
     }
 
@@ -116,7 +120,7 @@ impl BlobStore for FileBlobs {
         match result {
             Ok(()) => Ok(()),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-            Err(e) => Err(io(&path)(e)),
+            Err(e) => Err(io(key)(e)),
         }
     }
 }

@@ -8,8 +8,9 @@
 //! Formats are told apart by extension (`load_path`) or by magic bytes (`parse_bytes`):
 //! NRRD starts with "NRRD", NIfTI-1 has "n+1\0" at byte 344, gzip-compressed NIfTI starts
 //! with the gzip magic 1f 8b. Anything else is raw and needs a `RawSpec` (gzip is
-//! understood inside NIfTI and NRRD only, not around raw data). A raw spec given with a
-//! NIfTI or NRRD file is ignored: the file's own header describes it.
+//! understood inside NIfTI and NRRD only, not around raw data). Data given with a raw
+//! spec is raw whatever its first bytes look like; a file named .nii, .nii.gz, .nrrd or
+//! .nhdr is read by its own header.
 
 mod gzip;
 mod lattice_raw;
@@ -69,15 +70,44 @@ fn sniff(prefix: &[u8]) -> Sniffed {
 /// A volume from bytes in memory (an HTTP body): NIfTI-1 (plain or gzip) and NRRD are
 /// recognised by their magic bytes; anything else is raw and needs `raw`.
 pub fn parse_bytes(bytes: &[u8], raw: Option<&RawSpec>) -> Result<CubicVolume, VolumeError> {
-    match (sniff(bytes), raw) {
-        (Sniffed::Nifti, _) | (Sniffed::OtherGzip, None) => {
-            nii::read_nifti_from(bytes, "the NIfTI data")
+    if let Some(spec) = raw {
+        return parse_raw(bytes, spec);
+    }
+    match sniff(bytes) {
+        Sniffed::Nifti | Sniffed::OtherGzip => {
+            nii::read_nifti_from(bytes, "the NIfTI data", MAX_SAMPLES)
         }
-        (Sniffed::Nrrd, _) => nrrd::read_nrrd_from(bytes, "the NRRD data"),
-        (Sniffed::OtherGzip | Sniffed::Unknown, Some(spec)) => parse_raw(bytes, spec),
-        (Sniffed::Unknown, None) => Err(VolumeError::UnknownFormat {
+        Sniffed::Nrrd => nrrd::read_nrrd_from(bytes, "the NRRD data", MAX_SAMPLES),
+        Sniffed::Unknown => Err(VolumeError::UnknownFormat {
             what: "the data".into(),
         }),
+    }
+}
+
+/// A volume from a stream named `name` in messages (an upload: never a server path), of
+/// at most `max_samples` samples, refused from its header or raw spec before any sample
+/// is decoded. With `raw` the data is raw; without, NIfTI-1 (plain or gzip) or NRRD by
+/// its magic bytes.
+pub fn read_stream<R: Read>(
+    mut reader: R,
+    raw: Option<&RawSpec>,
+    max_samples: u64,
+    name: &str,
+) -> Result<CubicVolume, VolumeError> {
+    if let Some(spec) = raw {
+        return raw::read_raw_from(reader, spec, name, max_samples);
+    }
+    let mut prefix = Vec::new();
+    (&mut reader)
+        .take(SNIFF_BYTES)
+        .read_to_end(&mut prefix)
+        .map_err(|e| sample::io_error(name, e))?;
+    let kind = sniff(&prefix);
+    let whole = BufReader::with_capacity(FILE_BUFFER, std::io::Cursor::new(prefix).chain(reader));
+    match kind {
+        Sniffed::Nifti | Sniffed::OtherGzip => nii::read_nifti_from(whole, name, max_samples),
+        Sniffed::Nrrd => nrrd::read_nrrd_from(whole, name, max_samples),
+        Sniffed::Unknown => Err(VolumeError::UnknownFormat { what: name.into() }),
     }
 }
 
@@ -87,27 +117,15 @@ pub fn parse_bytes(bytes: &[u8], raw: Option<&RawSpec>) -> Result<CubicVolume, V
 pub fn load_path(path: &Path, raw: Option<&RawSpec>) -> Result<CubicVolume, VolumeError> {
     let name = path.display().to_string();
     let lower = name.to_ascii_lowercase();
-    let by_name = if lower.ends_with(".nii") || lower.ends_with(".nii.gz") {
-        Sniffed::Nifti
-    } else if lower.ends_with(".nrrd") || lower.ends_with(".nhdr") {
-        Sniffed::Nrrd
-    } else {
-        let mut prefix = Vec::new();
-        open(path)?
-            .take(SNIFF_BYTES)
-            .read_to_end(&mut prefix)
-            .map_err(|e| sample::io_error(&name, e))?;
-        sniff(&prefix)
-    };
-    let file = BufReader::with_capacity(FILE_BUFFER, open(path)?);
-    match (by_name, raw) {
-        (Sniffed::Nifti, _) | (Sniffed::OtherGzip, None) => nii::read_nifti_from(file, &name),
-        (Sniffed::Nrrd, _) => nrrd::read_nrrd_from(file, &name),
-        (Sniffed::OtherGzip | Sniffed::Unknown, Some(spec)) => {
-            raw::read_raw_from(file, spec, &name)
-        }
-        (Sniffed::Unknown, None) => Err(VolumeError::UnknownFormat { what: name }),
+    if lower.ends_with(".nii") || lower.ends_with(".nii.gz") {
+        let file = BufReader::with_capacity(FILE_BUFFER, open(path)?);
+        return nii::read_nifti_from(file, &name, MAX_SAMPLES);
     }
+    if lower.ends_with(".nrrd") || lower.ends_with(".nhdr") {
+        let file = BufReader::with_capacity(FILE_BUFFER, open(path)?);
+        return nrrd::read_nrrd_from(file, &name, MAX_SAMPLES);
+    }
+    read_stream(open(path)?, raw, MAX_SAMPLES, &name)
 }
 
 fn open(path: &Path) -> Result<File, VolumeError> {

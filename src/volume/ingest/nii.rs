@@ -38,25 +38,71 @@ pub(crate) fn has_magic(prefix: &[u8]) -> bool {
 
 /// A NIfTI-1 volume from a stream, gzip-compressed or not (told by its first bytes).
 pub fn read_nifti<R: Read>(reader: R) -> Result<CubicVolume, VolumeError> {
-    read_nifti_from(reader, "the NIfTI input")
+    read_nifti_from(reader, "the NIfTI input", sample::MAX_SAMPLES)
 }
 
+/// A NIfTI-1 volume of at most `max_samples` samples, refused from its header otherwise.
 pub(crate) fn read_nifti_from<R: Read>(
     mut reader: R,
     name: &str,
+    max_samples: u64,
 ) -> Result<CubicVolume, VolumeError> {
     let mut first = [0u8; 2];
     let n = sample::fill(&mut reader, &mut first).map_err(|e| sample::io_error(name, e))?;
     let whole = Cursor::new(first[..n].to_vec()).chain(reader);
     if first[..n] == gzip::MAGIC {
-        decode(Gunzip::new(whole), name)
+        decode(Gunzip::new(whole), name, max_samples)
     } else {
-        decode(whole, name)
+        decode(whole, name, max_samples)
     }
 }
 
-fn decode<R: Read>(mut reader: R, name: &str) -> Result<CubicVolume, VolumeError> {
-    let header = NiftiHeader::from_reader(&mut reader).map_err(|e| header_error(e, name))?;
+/// Checks the fields the byte order is told from (sizeof_hdr, then dim[0]) before the
+/// `nifti` crate guesses the order from dim[0] alone, so each gets its own message.
+fn check_order_fields(head: &[u8; HEADER_LEN]) -> Result<(), VolumeError> {
+    let size = |b: [u8; 4]| (i32::from_le_bytes(b), i32::from_be_bytes(b));
+    let (le, be) = size([head[0], head[1], head[2], head[3]]);
+    let little = if le == HEADER_LEN as i32 {
+        true
+    } else if be == HEADER_LEN as i32 {
+        false
+    } else {
+        return Err(VolumeError::NiftiHeader(format!(
+            "sizeof_hdr is {le}, expected 348 (NIfTI-1)"
+        )));
+    };
+    let dim0 = [head[40], head[41]];
+    let rank = if little {
+        i16::from_le_bytes(dim0)
+    } else {
+        i16::from_be_bytes(dim0)
+    };
+    if !(1..=7).contains(&rank) {
+        return Err(VolumeError::NiftiHeader(format!(
+            "dim[0] (the number of dimensions) is {rank}, expected 1 to 7"
+        )));
+    }
+    Ok(())
+}
+
+fn decode<R: Read>(
+    mut reader: R,
+    name: &str,
+    max_samples: u64,
+) -> Result<CubicVolume, VolumeError> {
+    let mut head = [0u8; HEADER_LEN];
+    let got = sample::fill(&mut reader, &mut head).map_err(|e| sample::io_error(name, e))?;
+    if got < HEADER_LEN {
+        return Err(VolumeError::NiftiHeader(
+            "the data ends inside the 348-byte header".into(),
+        ));
+    }
+    if !has_magic(&head) {
+        return Err(header_error(NiftiError::InvalidFormat, name));
+    }
+    check_order_fields(&head)?;
+    let header =
+        NiftiHeader::from_reader(Cursor::new(&head[..])).map_err(|e| header_error(e, name))?;
     if &header.magic == MAGIC_PAIR {
         return Err(VolumeError::NiftiHeader(
             "this is the header of a .hdr/.img pair (magic \"ni1\"), which is not \
@@ -64,18 +110,13 @@ fn decode<R: Read>(mut reader: R, name: &str) -> Result<CubicVolume, VolumeError
                 .into(),
         ));
     }
-    if header.sizeof_hdr != HEADER_LEN as i32 {
-        return Err(VolumeError::NiftiHeader(format!(
-            "sizeof_hdr is {}, expected 348 (NIfTI-1)",
-            header.sizeof_hdr
-        )));
-    }
     let dims = dims_3d(&header.dim)?;
     let dtype = dtype(&header)?;
     let spacing = [1, 2, 3].map(|a| (header.pixdim[a] as f64).abs());
     sample::check_spacing(spacing)?;
     let scale = scale(&header)?;
     let count = sample::sample_count(dims, 1)?;
+    sample::check_decoded(count, dtype, max_samples)?;
     skip_extensions(&mut reader, header.vox_offset, name)?;
     let endian = match header.endianness {
         ::nifti::Endianness::Little => Endian::Little,

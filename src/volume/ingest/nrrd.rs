@@ -89,16 +89,19 @@ pub fn parse_nrrd_header(bytes: &[u8]) -> Result<(NrrdHeader, usize), VolumeErro
 
 /// A NRRD volume from a stream: header, blank line, then the data.
 pub fn read_nrrd<R: BufRead>(reader: R) -> Result<CubicVolume, VolumeError> {
-    read_nrrd_from(reader, "the NRRD input")
+    read_nrrd_from(reader, "the NRRD input", sample::MAX_SAMPLES)
 }
 
+/// A NRRD volume of at most `max_samples` samples, refused from its header otherwise.
 pub(crate) fn read_nrrd_from<R: BufRead>(
     mut reader: R,
     name: &str,
+    max_samples: u64,
 ) -> Result<CubicVolume, VolumeError> {
     let text = read_header_bytes(&mut reader, name)?;
     let (header, _) = parse_nrrd_header(&text)?;
     let count = sample::sample_count(header.dims, 1)?;
+    sample::check_decoded(count, header.dtype, max_samples)?;
     let data = match header.encoding {
         NrrdEncoding::Raw => {
             sample::read_samples(reader, count, header.dtype, header.endian, Scale::IDENTITY)

@@ -45,15 +45,18 @@ pub fn parse_raw(bytes: &[u8], spec: &RawSpec) -> Result<CubicVolume, VolumeErro
 /// A raw volume streamed from `reader` (a file, a request body) until it ends; the
 /// stream must hold exactly dims × sample size bytes.
 pub fn read_raw<R: Read>(reader: R, spec: &RawSpec) -> Result<CubicVolume, VolumeError> {
-    read_raw_from(reader, spec, "the raw input")
+    read_raw_from(reader, spec, "the raw input", sample::MAX_SAMPLES)
 }
 
+/// A raw volume of at most `max_samples` samples, refused from its spec otherwise.
 pub(crate) fn read_raw_from<R: Read>(
     reader: R,
     spec: &RawSpec,
     name: &str,
+    max_samples: u64,
 ) -> Result<CubicVolume, VolumeError> {
     let count = spec.sample_count()?;
+    sample::check_decoded(count, spec.dtype, max_samples)?;
     let data = sample::read_samples(reader, count, spec.dtype, spec.endian, Scale::IDENTITY)
         .map_err(|f| sample::failure(name, f))?;
     sample::finite_volume(spec.dims, spec.spacing, data)

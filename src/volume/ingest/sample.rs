@@ -106,6 +106,24 @@ pub(crate) fn sample_count(dims: [usize; 3], copies: usize) -> Result<usize, Vol
     usize::try_from(samples).map_err(|_| VolumeError::SizeOverflow { dims: d })
 }
 
+/// Refuses a decoded size past `max_samples`, once a header has told it and before any
+/// sample is read or allocated for.
+pub(crate) fn check_decoded(
+    count: usize,
+    dtype: DType,
+    max_samples: u64,
+) -> Result<(), VolumeError> {
+    let samples = count as u64;
+    if samples > max_samples {
+        return Err(VolumeError::DecodedTooLarge {
+            samples,
+            file_bytes: samples * dtype.size() as u64,
+            max_samples,
+        });
+    }
+    Ok(())
+}
+
 /// Linear scaling applied to every decoded sample: value · slope + inter.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Scale {
