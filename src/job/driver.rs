@@ -359,7 +359,9 @@ mod tests {
         let seen = seen.into_inner().unwrap();
         assert_eq!(seen[..2], [0.2, 0.4], "{seen:?}");
         assert!(seen.windows(2).all(|w| w[0] <= w[1]), "{seen:?}");
-        assert_eq!(seen.last(), Some(&1.0), "{seen:?}");
+        // 1 is the service's to set, once the results are stored.
+        let last = seen.last().copied().unwrap_or_default();
+        assert!((last - 0.95).abs() < 1e-9, "{seen:?}");
         for stop in [0.2, 0.4, 0.7] {
             let err = run(&s, &input, &|f| f < stop).unwrap_err();
             assert!(matches!(err, JobError::Cancelled), "{stop}: {err}");

@@ -165,8 +165,12 @@ pub fn render_options<'a>(
     }
 }
 
+/// Share of the progress the render takes, after 0.4 for the volume and the surface; the
+/// rest is the errors and storing the results, and 1 is reached only by success.
+const RENDER_SHARE: f64 = 0.55;
+
 /// The render stage and the stats of a job whose surface is ready; `start` is when the
-/// job started (for `timings_ms.total`). Progress runs from 0.4 to 1.
+/// job started (for `timings_ms.total`). Progress runs from 0.4 to 0.95.
 pub(super) fn render_prepared(
     scene: &Scene,
     prepared: Prepared<'_>,
@@ -195,7 +199,7 @@ pub(super) fn render_prepared(
         wants(OutputKind::Depth) || synthetic,
         wants(OutputKind::Normal) || synthetic,
     );
-    let render_progress = |f: f64| progress(0.4 + 0.6 * f);
+    let render_progress = |f: f64| progress(0.4 + RENDER_SHARE * f);
     let (mut frame, rstats) = match render(surface, &camera, &opts, &render_progress) {
         Err(crate::render::RenderError::Cancelled) => return Err(JobError::Cancelled),
         r => r?,
@@ -203,6 +207,9 @@ pub(super) fn render_prepared(
     timings.render = ms(t);
     timings.total = ms(start);
 
+    if !progress(0.4 + RENDER_SHARE) {
+        return Err(JobError::Cancelled);
+    }
     let errors = match synthetic_spec {
         Some(spec) if scene.surface.offset == 0.0 => {
             let t = Instant::now();

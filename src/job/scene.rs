@@ -33,6 +33,20 @@ pub const MAX_IMAGE_SIDE: u32 = 8192;
 /// Prefix of volume ids handed out by `POST /v1/volumes`.
 pub const VOLUME_ID_PREFIX: &str = "vol_";
 
+/// Characters of a client's id (or path) shown in a message.
+const SHOWN_CHARS: usize = 64;
+
+/// A client's id (or path) as a message shows it: at most 64 characters, then how many
+/// there were in all.
+pub fn shown(text: &str) -> String {
+    let total = text.chars().count();
+    if total <= SHOWN_CHARS {
+        return text.to_string();
+    }
+    let head: String = text.chars().take(SHOWN_CHARS).collect();
+    format!("{head}… ({total} characters)")
+}
+
 #[derive(Debug, Error)]
 pub enum SceneError {
     /// Not JSON, or a field unknown, missing or of the wrong type. `path` is where in the
@@ -340,7 +354,10 @@ impl Scene {
                 if id.len() <= VOLUME_ID_PREFIX.len() || !id.starts_with(VOLUME_ID_PREFIX) {
                     return Err(invalid(
                         "volume",
-                        format!("expected a volume id \"{VOLUME_ID_PREFIX}…\", got \"{id}\""),
+                        format!(
+                            "expected a volume id \"{VOLUME_ID_PREFIX}…\", got \"{}\"",
+                            shown(id)
+                        ),
                     ));
                 }
             }

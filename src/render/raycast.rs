@@ -341,7 +341,11 @@ pub fn render(
         let ty1 = (ty0 + strips_per_batch).min(tiles_y);
         let batch: Vec<TileOut> = (ty0 * tiles_x..ty1 * tiles_x)
             .into_par_iter()
-            .map(|t| caster.tile(t % tiles_x, t / tiles_x, grid, keep_centre))
+            .map(|t| {
+                // Per tile, so a cancelled job stops within one tile's time.
+                report(ty0)?;
+                caster.tile(t % tiles_x, t / tiles_x, grid, keep_centre)
+            })
             .collect::<Result<_, RenderError>>()?;
         for (t, tile) in (ty0 * tiles_x..).zip(batch) {
             let (tx, ty) = (t % tiles_x, t / tiles_x);
@@ -369,6 +373,7 @@ pub fn render(
             .enumerate()
             .filter(|(_, &f)| f)
             .map(|(k, _)| {
+                report(tiles_y)?;
                 let (i, j) = ((k % w as usize) as u32, (k / w as usize) as u32);
                 let mut t = Tally::default();
                 let (color, _) = caster.supersample(i, j, ADAPTIVE_N, &mut t)?;

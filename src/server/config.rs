@@ -7,6 +7,9 @@ use std::time::Duration;
 
 use clap::Args;
 
+use super::body::BodyPace;
+use super::connections::ConnectionLimits;
+
 /// Environment variable holding the bearer token; when set, every endpoint but
 /// `/healthz` needs `Authorization: Bearer <token>`.
 pub const TOKEN_ENV: &str = "LATTICERAY_TOKEN";
@@ -45,6 +48,23 @@ pub struct ServeArgs {
     /// samples are decoded.
     #[arg(long, default_value_t = 1 << 28)]
     pub max_volume_samples: u64,
+    /// Seconds a request head may take from its first byte; a slower one gets 408.
+    #[arg(long, default_value_t = 10)]
+    pub header_timeout_s: u64,
+    /// Seconds a connection may wait for its next request before it is closed.
+    #[arg(long, default_value_t = 60)]
+    pub idle_timeout_s: u64,
+    /// Seconds a request body may pause; past it, or below --body-min-rate-kib on average
+    /// once that long has passed, the request gets 408.
+    #[arg(long, default_value_t = 30)]
+    pub body_timeout_s: u64,
+    /// Least average rate of a request body, in KiB/s (see --body-timeout-s).
+    #[arg(long, default_value_t = 1)]
+    pub body_min_rate_kib: u64,
+    /// Connections open at once; past it the oldest one not in a request is closed to
+    /// make room (keep it below `ulimit -n`).
+    #[arg(long, default_value_t = 512)]
+    pub max_connections: usize,
     /// Uploads decoded at the same time (each holds up to its decoded size in memory);
     /// more wait their turn.
     #[arg(long, default_value_t = 2)]
@@ -65,6 +85,8 @@ pub struct Config {
     pub max_image_pixels: u64,
     pub max_volume_samples: u64,
     pub concurrent_decodes: usize,
+    pub connections: ConnectionLimits,
+    pub body_pace: BodyPace,
     /// The bearer token every endpoint but /healthz asks for, when set.
     pub token: Option<String>,
 }
@@ -87,6 +109,15 @@ impl Config {
             max_image_pixels: args.max_image_pixels,
             max_volume_samples: args.max_volume_samples,
             concurrent_decodes: args.concurrent_decodes.max(1),
+            connections: ConnectionLimits {
+                header_timeout: Duration::from_secs(args.header_timeout_s.max(1)),
+                idle_timeout: Duration::from_secs(args.idle_timeout_s.max(1)),
+                max_connections: args.max_connections.max(1),
+            },
+            body_pace: BodyPace {
+                gap: Duration::from_secs(args.body_timeout_s.max(1)),
+                min_rate: args.body_min_rate_kib.saturating_mul(1024),
+            },
             token,
         }
     }
@@ -105,6 +136,11 @@ impl Config {
             max_image_pixels: 4096 * 4096,
             max_volume_samples: 1 << 28,
             concurrent_decodes: 2,
+            header_timeout_s: 10,
+            idle_timeout_s: 60,
+            body_timeout_s: 30,
+            body_min_rate_kib: 1,
+            max_connections: 512,
         };
         let mut config = Config::from_args(&args);
         config.token = None;

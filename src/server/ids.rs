@@ -9,7 +9,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use sha2::{Digest, Sha256};
 
-pub use crate::job::scene::VOLUME_ID_PREFIX;
+pub use crate::job::scene::{shown, VOLUME_ID_PREFIX};
 pub const JOB_ID_PREFIX: &str = "job_";
 
 /// Hex digits kept from the hash: 128 bits.
@@ -24,20 +24,6 @@ pub fn is_valid(id: &str, prefix: &str) -> bool {
         && id
             .bytes()
             .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_')
-}
-
-/// Characters of a client's id or path shown in a message.
-const SHOWN_CHARS: usize = 64;
-
-/// A client's id (or path) as a message shows it: at most 64 characters, then how many
-/// there were in all.
-pub fn shown(text: &str) -> String {
-    let total = text.chars().count();
-    if total <= SHOWN_CHARS {
-        return text.to_string();
-    }
-    let head: String = text.chars().take(SHOWN_CHARS).collect();
-    format!("{head}… ({total} characters)")
 }
 
 /// `prefix` + the first 128 bits of a finished SHA-256, in hex.

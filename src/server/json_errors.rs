@@ -1,6 +1,7 @@
 //! Every error the service sends is `{"error": {"code", "message"}}`: the last layer of
 //! the router turns any error response that is not JSON (a rejection of axum's own) into
-//! one.
+//! one, and `raw_response` gives the same body as whole HTTP/1.1 bytes for the answers
+//! the connection layer writes itself (a malformed or slow request).
 
 use axum::http::{header, StatusCode};
 use axum::response::{IntoResponse, Response};
@@ -72,6 +73,22 @@ pub async fn ensure_json(response: Response) -> Response {
     json
 }
 
+/// A whole HTTP/1.1 error response that closes the connection, for the connection layer.
+pub fn raw_response(status: StatusCode, message: &str) -> Vec<u8> {
+    let body =
+        serde_json::json!({"error": {"code": code_for(status), "message": message}}).to_string();
+    let mut out = format!(
+        "HTTP/1.1 {} {}\r\ncontent-type: application/json\r\ncontent-length: {}\r\n\
+         connection: close\r\n\r\n",
+        status.as_u16(),
+        status.canonical_reason().unwrap_or(""),
+        body.len()
+    )
+    .into_bytes();
+    out.extend_from_slice(body.as_bytes());
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -88,5 +105,19 @@ mod tests {
         assert_eq!(v["error"]["message"], "length limit exceeded");
         let empty = ensure_json(Response::new(Body::empty())).await;
         assert_eq!(empty.status(), StatusCode::OK);
+    }
+
+    #[test]
+    fn raw_responses_are_json_and_close() {
+        let bytes = raw_response(StatusCode::REQUEST_TIMEOUT, "too slow");
+        let text = String::from_utf8(bytes).unwrap();
+        assert!(
+            text.starts_with("HTTP/1.1 408 Request Timeout\r\n"),
+            "{text}"
+        );
+        assert!(text.contains("connection: close"), "{text}");
+        let body = text.split("\r\n\r\n").nth(1).unwrap();
+        let v: serde_json::Value = serde_json::from_str(body).unwrap();
+        assert_eq!(v["error"]["code"], "request_timeout");
     }
 }

@@ -3,6 +3,7 @@
 
 use std::collections::BTreeMap;
 use std::fmt::Write;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Mutex, MutexGuard};
 
 use crate::job::stats::Timings;
@@ -20,6 +21,10 @@ struct Counters {
 #[derive(Default)]
 pub struct Metrics {
     counters: Mutex<Counters>,
+    /// Jobs refused with 503 since the start.
+    refused_total: AtomicU64,
+    /// Jobs refused since the queue last had room; 0 when it has room.
+    refused_in_overload: AtomicU64,
 }
 
 /// The gauges read when the metrics are asked for.
@@ -33,6 +38,26 @@ pub struct Snapshot {
 impl Metrics {
     fn counters(&self) -> MutexGuard<'_, Counters> {
         self.counters.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// A job refused because the queue was full: the first refusal of an overload logs one
+    /// warning, the others only count.
+    pub fn overload_refused(&self, queued: usize) {
+        self.refused_total.fetch_add(1, Ordering::Relaxed);
+        if self.refused_in_overload.fetch_add(1, Ordering::Relaxed) == 0 {
+            tracing::warn!(
+                queued,
+                "the job queue is full: new jobs get 503 queue_full until it has room"
+            );
+        }
+    }
+
+    /// A job was queued: an overload, if there was one, has ended.
+    pub fn overload_ended(&self) {
+        let refused = self.refused_in_overload.swap(0, Ordering::Relaxed);
+        if refused > 0 {
+            tracing::info!(refused, "the job queue has room again");
+        }
     }
 
     /// A finished job's stage timings and the stages it took from the cache.
@@ -61,6 +86,16 @@ impl Metrics {
         let _ = writeln!(out, "# HELP latticeray_queue_depth Jobs waiting to run.");
         let _ = writeln!(out, "# TYPE latticeray_queue_depth gauge");
         let _ = writeln!(out, "latticeray_queue_depth {}", s.queue_depth);
+        let _ = writeln!(
+            out,
+            "# HELP latticeray_jobs_refused_total Jobs refused because the queue was full."
+        );
+        let _ = writeln!(out, "# TYPE latticeray_jobs_refused_total counter");
+        let _ = writeln!(
+            out,
+            "latticeray_jobs_refused_total {}",
+            self.refused_total.load(Ordering::Relaxed)
+        );
         let _ = writeln!(out, "# HELP latticeray_jobs Jobs in the store by state.");
         let _ = writeln!(out, "# TYPE latticeray_jobs gauge");
         for status in JobStatus::ALL {

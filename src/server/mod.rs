@@ -1,6 +1,7 @@
 //! `latticeray serve`: the HTTP service (CONTRACT.md "HTTP").
 //!
-//! Requests are handled on tokio; jobs run on one rayon pool sized to the machine, taken
+//! Requests are handled on tokio, each connection watched for slow or idle clients
+//! (`connections`); jobs run on one rayon pool sized to the machine, taken
 //! from a bounded queue by `concurrent_jobs` dispatcher threads (`worker`). Everything
 //! accepted is durable in --data DIR before it is acknowledged: records in SQLite, bytes
 //! as files written atomically (`store`). At start-up, jobs that were queued or running
@@ -11,6 +12,7 @@
 mod body;
 mod cache;
 mod config;
+mod connections;
 mod error;
 mod healthcheck;
 mod ids;
@@ -19,12 +21,14 @@ mod live;
 mod metrics;
 mod openapi;
 mod queue;
+mod readiness;
 mod routes;
 mod runner;
 mod scene_schema;
 mod state;
 mod store;
 mod views;
+mod wire;
 mod worker;
 
 use std::io::IsTerminal;
@@ -126,6 +130,7 @@ fn open(config: Config) -> Result<(Arc<AppState>, rayon::ThreadPool), ServerErro
         spool_dir,
         submit: Mutex::new(()),
         decodes: tokio::sync::Semaphore::new(config_decodes),
+        readiness: readiness::Readiness::default(),
     });
     Ok((state, pool))
 }
@@ -145,14 +150,11 @@ pub async fn start(config: Config) -> Result<RunningServer, ServerError> {
     let addr = listener.local_addr().map_err(ServerError::Http)?;
     let (shutdown, stopped) = oneshot::channel::<()>();
     let app = routes::router(state.clone());
-    let server = tokio::spawn(async move {
-        axum::serve(listener, app)
-            .with_graceful_shutdown(async {
-                // A dropped sender ends the server as well.
-                let _ = stopped.await;
-            })
-            .await
-    });
+    let limits = state.config.connections;
+    let server = tokio::spawn(connections::serve(listener, app, limits, async {
+        // A dropped sender ends the server as well.
+        let _ = stopped.await;
+    }));
     tracing::info!(%addr, data = %state.config.data_dir.display(), "listening");
     Ok(RunningServer {
         addr,

@@ -2,7 +2,7 @@
 //! committed as api/openapi.json (`latticeray openapi > api/openapi.json`; a test fails
 //! when the two differ).
 
-use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityScheme};
+use utoipa::openapi::security::{HttpAuthScheme, HttpBuilder, SecurityRequirement, SecurityScheme};
 use utoipa::{Modify, OpenApi};
 
 use super::error::{ErrorBody, ErrorDetail};
@@ -17,13 +17,14 @@ use super::views::{Health, JobList, JobView, VolumeView};
         title = "latticeray",
         description = "Ray casting of volumes on BCC and FCC lattices. Errors are \
                        {\"error\": {\"code\", \"message\"}}. With LATTICERAY_TOKEN set, every \
-                       endpoint but /healthz needs `Authorization: Bearer <token>`."
+                       endpoint but /healthz, /readyz and /openapi.json needs \
+                       `Authorization: Bearer <token>` (scheme in any case)."
     ),
     paths(
         upload_volume, create_synthetic, get_volume, delete_volume,
         submit_job, list_jobs, get_job, cancel_job,
         job_image, job_depth, job_normal, job_stats,
-        healthz, metrics
+        healthz, readyz, openapi_document, metrics
     ),
     components(schemas(VolumeView, JobView, JobList, JobStatus, Health, ErrorBody, ErrorDetail)),
     modifiers(&BearerToken),
@@ -35,7 +36,10 @@ use super::views::{Health, JobList, JobView, VolumeView};
 )]
 struct ApiDoc;
 
-/// The bearer token, and the scene and synthetic schemas (hand-built in `scene_schema`:
+/// The endpoints that answer without a token.
+pub const PUBLIC_PATHS: [&str; 3] = ["/healthz", "/readyz", "/openapi.json"];
+
+/// The bearer token (on every operation but the public ones), and the scene and synthetic schemas (hand-built in `scene_schema`:
 /// their types are the pipeline's, which knows nothing of OpenAPI) as the bodies of the
 /// endpoints that take them.
 struct BearerToken;
@@ -54,6 +58,24 @@ impl Modify for BearerToken {
                 scene_schema::SYNTHETIC.into(),
                 scene_schema::synthetic().into(),
             );
+        }
+        let bearer = || vec![SecurityRequirement::new("bearer", Vec::<String>::new())];
+        for (path, item) in openapi.paths.paths.iter_mut() {
+            if PUBLIC_PATHS.contains(&path.as_str()) {
+                continue;
+            }
+            for op in [
+                &mut item.get,
+                &mut item.post,
+                &mut item.put,
+                &mut item.delete,
+                &mut item.patch,
+            ]
+            .into_iter()
+            .flatten()
+            {
+                op.security = Some(bearer());
+            }
         }
         for (path, schema) in [
             ("/v1/jobs", scene_schema::SCENE),

@@ -66,42 +66,61 @@ fn reference(name: &str) -> RefOr<Schema> {
     RefOr::Ref(Ref::from_schema_name(name))
 }
 
-/// `{"kind": …, "size": [nx, ny, nz], …}`.
+/// `{"kind": …, "size": [nx, ny, nz], …}`: one schema per kind, each with only its own
+/// parameters (the service refuses another kind's).
 pub fn synthetic() -> Schema {
-    let size = ArrayBuilder::new()
-        .items(of_type(Type::Integer, "samples").minimum(Some(2)))
-        .min_items(Some(3))
-        .max_items(Some(3))
-        .description(Some("cubic grid size; world box [0, n − 1] per axis"));
-    object(
-        "An analytic volume (object = value ≥ iso); parameters of other kinds are refused.",
-        vec![
-            (
-                "kind",
-                s(one_of_strings(
-                    &["sphere", "torus", "marschner_lobb", "phantom"],
-                    "the field",
-                )),
-            ),
-            ("size", s(size.into())),
-            (
-                "radius",
-                s(positive("sphere: radius (default m/3, m = min n − 1)")),
-            ),
-            (
-                "center",
-                s(vec3("sphere, torus: centre (default the box centre)")),
-            ),
-            ("major_radius", s(positive("torus: R (default m/4)"))),
-            ("minor_radius", s(positive("torus: r (default m/10)"))),
-            ("alpha", s(number("marschner_lobb: α ≥ 0 (default 0.25)"))),
-            (
-                "fm",
-                s(number("marschner_lobb: f_M in [0, 100] (default 6)")),
-            ),
-        ],
-        &["kind", "size"],
-    )
+    let size = || {
+        s(ArrayBuilder::new()
+            .items(of_type(Type::Integer, "samples").minimum(Some(2)))
+            .min_items(Some(3))
+            .max_items(Some(3))
+            .description(Some("cubic grid size; world box [0, n − 1] per axis"))
+            .into())
+    };
+    let center = || s(vec3("centre (default the box centre)"));
+    let kind = |name: &str, description: &str, params: Vec<(&str, RefOr<Schema>)>| {
+        let mut props = vec![
+            ("kind", s(one_of_strings(&[name], "the field"))),
+            ("size", size()),
+        ];
+        props.extend(params);
+        object(description, props, &["kind", "size"])
+    };
+    OneOfBuilder::new()
+        .item(kind(
+            "sphere",
+            "A ball: at iso 0.5 the object is exactly |x − center| ≤ radius.",
+            vec![
+                ("radius", s(positive("radius (default m/3, m = min n − 1)"))),
+                ("center", center()),
+            ],
+        ))
+        .item(kind(
+            "torus",
+            "A torus about the z axis through `center`.",
+            vec![
+                ("major_radius", s(positive("R (default m/4)"))),
+                ("minor_radius", s(positive("r (default m/10)"))),
+                ("center", center()),
+            ],
+        ))
+        .item(kind(
+            "marschner_lobb",
+            "The Marschner–Lobb test signal over the box.",
+            vec![
+                ("alpha", s(number("α ≥ 0 (default 0.25)"))),
+                ("fm", s(number("f_M in [0, 100] (default 6)"))),
+            ],
+        ))
+        .item(kind(
+            "phantom",
+            "A CT-like phantom of nested ellipsoids (Shepp–Logan style).",
+            vec![],
+        ))
+        .description(Some(
+            "An analytic volume (object = value ≥ iso); parameters of other kinds are refused.",
+        ))
+        .into()
 }
 
 /// The body of `POST /v1/jobs`.
@@ -310,14 +329,17 @@ mod tests {
                 }
             }
         }
-        let synthetic = properties(&serde_json::to_value(super::synthetic()).unwrap());
-        for kind in [
-            r#"{"kind": "sphere", "size": [8, 8, 8]}"#,
-            r#"{"kind": "torus", "size": [8, 8, 8]}"#,
-            r#"{"kind": "marschner_lobb", "size": [8, 8, 8]}"#,
-            r#"{"kind": "phantom", "size": [8, 8, 8]}"#,
-        ] {
-            let spec = crate::volume::synthetic::SyntheticSpec::from_json(kind).unwrap();
+        let kinds = serde_json::to_value(super::synthetic()).unwrap();
+        let kinds = kinds["oneOf"].as_array().unwrap().clone();
+        assert_eq!(kinds.len(), 4);
+        for (n, kind) in ["sphere", "torus", "marschner_lobb", "phantom"]
+            .iter()
+            .enumerate()
+        {
+            assert_eq!(kinds[n]["properties"]["kind"]["enum"][0], *kind);
+            let synthetic = properties(&kinds[n]);
+            let text = format!(r#"{{"kind": "{kind}", "size": [8, 8, 8]}}"#);
+            let spec = crate::volume::synthetic::SyntheticSpec::from_json(&text).unwrap();
             for key in serde_json::to_value(spec)
                 .unwrap()
                 .as_object()

@@ -8,6 +8,7 @@ use super::config::Config;
 use super::live::LiveJobs;
 use super::metrics::Metrics;
 use super::queue::JobQueue;
+use super::readiness::Readiness;
 use super::store::{BlobStore, Store};
 
 pub struct AppState {
@@ -24,4 +25,6 @@ pub struct AppState {
     pub submit: Mutex<()>,
     /// One permit per upload being decoded (`--concurrent-decodes`).
     pub decodes: tokio::sync::Semaphore,
+    /// The last readiness probe (`GET /readyz`).
+    pub readiness: Readiness,
 }

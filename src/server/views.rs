@@ -48,13 +48,16 @@ impl VolumeView {
     }
 }
 
+/// The most progress a job that has not succeeded shows.
+const UNFINISHED_MAX: f64 = 0.99;
+
 /// A job and where it is.
 #[derive(Debug, Serialize, ToSchema)]
 pub struct JobView {
     /// `job_` + 32 random hex digits.
     pub id: String,
     pub status: JobStatus,
-    /// 0..1; 1 once succeeded.
+    /// 0..1; 1 once succeeded and only then (at most 0.99 before).
     pub progress: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -71,7 +74,10 @@ impl JobView {
         let progress = match job.status {
             JobStatus::Succeeded => 1.0,
             JobStatus::Queued => 0.0,
-            _ => live.get(&job.id).map_or(0.0, |c| c.progress()),
+            // Storing the results is still work: 1 means succeeded and nothing else.
+            _ => live
+                .get(&job.id)
+                .map_or(0.0, |c| c.progress().min(UNFINISHED_MAX)),
         };
         JobView {
             id: job.id.clone(),

@@ -105,6 +105,12 @@ fn execute_with(state: &AppState, pool: &rayon::ThreadPool, id: &str, runner: &R
         runner(state, pool, &scene, &progress)
     }));
     let outcome = match result {
+        // Cancelled after the last check: nothing is stored.
+        Ok(Ok(_)) if control.is_cancelled() => Outcome {
+            status: JobStatus::Canceled,
+            error: None,
+            stats: None,
+        },
         Ok(Ok(output)) => match save_results(state, id, &output) {
             Ok(stats) => {
                 state
@@ -135,7 +141,12 @@ fn execute_with(state: &AppState, pool: &rayon::ThreadPool, id: &str, runner: &R
             panic_message(payload.as_ref())
         )),
     };
-    // A job cancelled while it ran is already `canceled`: this then changes nothing.
+    // Before the status says so, so that a failed job is never seen with files.
+    if outcome.status != JobStatus::Succeeded {
+        remove_results(state, id);
+    }
+    // A job cancelled while it ran is already `canceled`: the transition then changes
+    // nothing, and results stored meanwhile are removed.
     match state.store.transition(
         id,
         JobStatus::Running,
@@ -143,10 +154,26 @@ fn execute_with(state: &AppState, pool: &rayon::ThreadPool, id: &str, runner: &R
         outcome.error.as_deref(),
         outcome.stats.as_deref(),
     ) {
-        Ok(_) => tracing::info!(status = outcome.status.as_str(), error = ?outcome.error, "done"),
-        Err(e) => tracing::error!(error = %e, "cannot record the job's end"),
+        Ok(true) => {
+            tracing::info!(status = outcome.status.as_str(), error = ?outcome.error, "done")
+        }
+        Ok(false) => {
+            remove_results(state, id);
+            tracing::info!(status = "canceled", "done: cancelled while it ran");
+        }
+        Err(e) => {
+            remove_results(state, id);
+            tracing::error!(error = %e, "cannot record the job's end");
+        }
     }
     state.live.finish(id);
+}
+
+/// Removes whatever results a job that did not succeed left behind.
+fn remove_results(state: &AppState, id: &str) {
+    if let Err(e) = state.blobs.delete(&JobRecord::result_dir(id)) {
+        tracing::warn!(error = %e, "cannot remove the results of a job that did not succeed");
+    }
 }
 
 /// Moves the job from queued to running; None when it is no longer queued.

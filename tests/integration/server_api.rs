@@ -348,6 +348,20 @@ fn bearer_token_guards_everything_but_healthz() {
         b"",
     );
     assert_eq!(ok.status, 200);
+    // The scheme's case does not matter (RFC 7235); the token's does.
+    for value in ["bearer s3cret", "BEARER s3cret", "BeArEr  s3cret"] {
+        let r = request(addr, "GET", "/v1/jobs", &[("Authorization", value)], b"");
+        assert_eq!(
+            r.status,
+            200,
+            "{value}: {}",
+            String::from_utf8_lossy(&r.body)
+        );
+    }
+    for value in ["Bearer S3CRET", "Basic s3cret", "Bearers3cret"] {
+        let r = request(addr, "GET", "/v1/jobs", &[("Authorization", value)], b"");
+        assert_eq!(r.status, 401, "{value}");
+    }
 }
 
 fn expect_error(r: &Response, status: u16, code: &str) {

@@ -41,11 +41,18 @@ fn server_errors_show_no_path_and_cut_long_ids() {
     let r = get(addr, &format!("/nowhere/{long}"));
     assert_eq!(r.status, 404);
     assert!(r.message().len() < 400, "{} characters", r.message().len());
-    let scene = serde_json::json!({"volume": format!("vol_{}", "Z".repeat(5000)),
-        "camera": {"eye": [1, 2, 3], "target": [0, 0, 0]}});
-    let r = post_json(addr, "/v1/jobs", &scene);
-    assert_eq!(r.status, 400);
-    assert!(r.message().len() < 400, "{} characters", r.message().len());
+    for id in [format!("vol_{}", "Z".repeat(5000)), "x".repeat(5000)] {
+        let scene = serde_json::json!({"volume": id,
+            "camera": {"eye": [1, 2, 3], "target": [0, 0, 0]}, "image": {"width": 8, "height": 8}});
+        let r = post_json(addr, "/v1/jobs", &scene);
+        assert_eq!(r.status, 400);
+        assert!(r.message().len() < 400, "{} characters", r.message().len());
+        assert!(
+            r.message().contains("5004 characters") || r.message().contains("5000 characters"),
+            "{}",
+            r.message()
+        );
+    }
 
     // A NIfTI header with dim[0] = 9 is refused for dim[0], not for a misread sizeof_hdr.
     let mut nii = Nii::new([4, 3, 2], DType::U8, Endian::Little);

@@ -93,13 +93,24 @@ fn idempotency_key(headers: &HeaderMap) -> Result<Option<String>, ApiError> {
     let Some(value) = headers.get("idempotency-key") else {
         return Ok(None);
     };
-    match value.to_str() {
-        Ok(k) if !k.is_empty() && k.len() <= MAX_IDEMPOTENCY_KEY => Ok(Some(k.to_string())),
-        _ => Err(ApiError::bad_request(
-            "invalid_idempotency_key",
-            format!("Idempotency-Key must be 1 to {MAX_IDEMPOTENCY_KEY} visible ASCII characters"),
-        )),
+    let bytes = value.as_bytes();
+    let visible = bytes.iter().all(|b| (0x21..=0x7e).contains(b));
+    if visible && !bytes.is_empty() && bytes.len() <= MAX_IDEMPOTENCY_KEY {
+        return Ok(Some(String::from_utf8_lossy(bytes).into_owned()));
     }
+    Err(ApiError::bad_request(
+        "invalid_idempotency_key",
+        format!(
+            "header Idempotency-Key: {} bytes{}; expected 1 to {MAX_IDEMPOTENCY_KEY} visible \
+             ASCII characters (! to ~, no spaces)",
+            bytes.len(),
+            if visible {
+                ""
+            } else {
+                " with a space or a character that is not visible ASCII"
+            }
+        ),
+    ))
 }
 
 fn accepted(view: JobView) -> Response {
@@ -114,11 +125,21 @@ fn accepted(view: JobView) -> Response {
 
 /// Queue a render job. With an Idempotency-Key already used, answers that key's job.
 #[utoipa::path(post, path = "/v1/jobs", tag = "jobs",
-    params(("Idempotency-Key" = Option<String>, Header,
-        description = "A repeated key returns the first job submitted with it.")),
+    params(("Idempotency-Key" = Option<String>, Header, pattern = r"^[!-~]{1,200}$",
+        example = "render-0001",
+        max_length = 200, min_length = 1,
+        description = "1 to 200 visible ASCII characters; a repeated key returns the first \
+                       job submitted with it (even while the queue is full).")),
     request_body(content = Object, content_type = "application/json",
         description = "The scene to render (schema Scene); `volume` is a volume id or \
-                       {\"synthetic\": {…}}. Unknown fields are errors naming the field."),
+                       {\"synthetic\": {…}}. Unknown fields are errors naming the field.",
+        example = json!({
+            "volume": {"synthetic": {"kind": "sphere", "size": [32, 32, 32], "radius": 10.0}},
+            "lattice": {"kind": "bcc", "density": 1.0},
+            "camera": {"eye": [60, 40, 30], "target": [15.5, 15.5, 15.5]},
+            "image": {"width": 32, "height": 32},
+            "outputs": ["color", "depth", "normal"]
+        })),
     responses(
         (status = 202, description = "Queued; Location is the job.", body = JobView),
         (status = 400, description = "Malformed scene, unknown field, bad value, file volume, \
@@ -133,10 +154,23 @@ pub async fn submit_job(
     body: Body,
 ) -> Result<Response, ApiError> {
     let key = idempotency_key(&headers)?;
-    let text = read_text(&headers, body, state.config.max_json_bytes).await?;
+    let text = read_text(
+        &headers,
+        body,
+        state.config.max_json_bytes,
+        state.config.body_pace,
+    )
+    .await?;
     let scene = Scene::from_json(&text)
         .map_err(|e| ApiError::bad_request("invalid_scene", e.to_string()))?;
     let view = blocking(&state, move |s| {
+        // A replay answers the job it first made, whatever the queue or the scene's
+        // volume are now.
+        if let Some(k) = key.as_deref() {
+            if let Some(job) = s.store.job_by_idempotency_key(k)? {
+                return Ok(JobView::of(&job, &s.live));
+            }
+        }
         check_scene(s, &scene)?;
         let scene_json =
             serde_json::to_string(&scene).map_err(|e| ApiError::internal(e.to_string()))?;
@@ -156,6 +190,7 @@ pub async fn submit_job(
         if !inserted {
             return Ok(JobView::of(&job, &s.live));
         }
+        s.metrics.overload_ended();
         if s.queue.push(job.id.clone()).is_err() {
             // Not reached while submissions hold the lock; a job is never left queued
             // outside the queue all the same.
@@ -175,6 +210,7 @@ pub async fn submit_job(
 }
 
 fn queue_full(state: &AppState) -> ApiError {
+    state.metrics.overload_refused(state.queue.len());
     let mut e = ApiError::new(
         StatusCode::SERVICE_UNAVAILABLE,
         "queue_full",

@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use axum::extract::State;
-use axum::http::header;
+use axum::http::{header, StatusCode};
 use axum::response::IntoResponse;
 use axum::Json;
 
@@ -20,6 +20,37 @@ pub async fn healthz() -> Json<Health> {
     Json(Health {
         status: "ok".into(),
     })
+}
+
+/// Readiness: 200 when the store, the blob directory and the upload spool take writes
+/// (a real write, its answer reused for a second), 503 otherwise. Answers without a token.
+#[utoipa::path(get, path = "/readyz", tag = "system",
+    responses(
+        (status = 200, description = "The service can take work.", body = Health),
+        (status = 503, description = "The store or the data directory cannot be written.",
+            body = ErrorBody)))]
+pub async fn readyz(State(state): State<Arc<AppState>>) -> Result<Json<Health>, ApiError> {
+    blocking(&state, |s| {
+        s.readiness.check(s).map_err(|message| {
+            let mut e = ApiError::new(StatusCode::SERVICE_UNAVAILABLE, "not_ready", message);
+            e.retry_after = Some(1);
+            e
+        })
+    })
+    .await?;
+    Ok(Json(Health {
+        status: "ready".into(),
+    }))
+}
+
+/// This document: the OpenAPI 3.1 description of the API the server implements (the
+/// same as api/openapi.json). Answers without a token.
+#[utoipa::path(get, path = "/openapi.json", tag = "system",
+    responses((status = 200, description = "OpenAPI 3.1 JSON.", body = Object)))]
+pub async fn openapi_document() -> impl IntoResponse {
+    static DOCUMENT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    let text = DOCUMENT.get_or_init(crate::server::openapi_json).clone();
+    ([(header::CONTENT_TYPE, "application/json")], text)
 }
 
 /// Prometheus text: queue depth, jobs by state, stage timings, cache use.

@@ -154,6 +154,7 @@ pub async fn upload_volume(
         body,
         &state.spool_dir,
         limits.max_body_bytes,
+        limits.body_pace,
         prefix.as_bytes(),
     )
     .await?;
@@ -252,8 +253,9 @@ pub fn parse_synthetic(text: &str) -> Result<SyntheticSpec, ApiError> {
 /// job renders it).
 #[utoipa::path(post, path = "/v1/volumes/synthetic", tag = "volumes",
     request_body(content = Object, content_type = "application/json",
-        description = "A synthetic object (schema Synthetic), e.g. \
-                       {\"kind\": \"sphere\", \"size\": [64, 64, 64], \"radius\": 20}."),
+        description = "A synthetic object (schema Synthetic), bare or as \
+                       {\"synthetic\": {…}}.",
+        example = json!({"kind": "sphere", "size": [32, 32, 32], "radius": 10.0})),
     responses(
         (status = 201, description = "Stored (or already stored).", body = VolumeView),
         (status = 400, description = "Not JSON, an unknown field or a bad value.",
@@ -265,7 +267,13 @@ pub async fn create_synthetic(
     headers: HeaderMap,
     body: Body,
 ) -> Result<Response, ApiError> {
-    let text = read_text(&headers, body, state.config.max_json_bytes).await?;
+    let text = read_text(
+        &headers,
+        body,
+        state.config.max_json_bytes,
+        state.config.body_pace,
+    )
+    .await?;
     let spec = parse_synthetic(&text)?;
     check_samples(spec.sample_count() as u64, state.config.max_volume_samples)?;
     let id = synthetic_volume_id(&spec)?;

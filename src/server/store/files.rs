@@ -3,7 +3,7 @@
 
 use std::fs::{self, File};
 use std::io::{BufWriter, Read, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::BlobStore;
@@ -23,12 +23,40 @@ fn io(key: &str) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
     }
 }
 
+/// Removes the temporaries (`.….tmp`) under `dir` that a process killed mid-write left;
+/// returns how many.
+fn remove_orphans(dir: &Path) -> std::io::Result<usize> {
+    let mut removed = 0;
+    for entry in fs::read_dir(dir)? {
+        let entry = entry?;
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if entry.file_type()?.is_dir() {
+            removed += remove_orphans(&entry.path())?;
+        } else if name.starts_with('.') && name.ends_with(".tmp") {
+            fs::remove_file(entry.path())?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
 impl FileBlobs {
+    /// Opens the blob directory (created if missing) and removes the temporaries a
+    /// previous process left: nothing refers to them.
     pub fn open(root: PathBuf) -> Result<FileBlobs, StoreError> {
-        fs::create_dir_all(&root).map_err(|source| StoreError::Io {
+        let what = |source| StoreError::Io {
             what: "the blob directory".into(),
             source,
-        })?;
+        };
+        fs::create_dir_all(&root).map_err(what)?;
+        let removed = remove_orphans(&root).map_err(what)?;
+        if removed > 0 {
+            tracing::info!(
+                removed,
+                "temporary blob files of an interrupted write removed"
+            );
+        }
         Ok(FileBlobs { root })
     }
 
@@ -122,5 +150,29 @@ impl BlobStore for FileBlobs {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
             Err(e) => Err(io(key)(e)),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn opening_removes_the_temporaries_of_an_interrupted_write() {
+        let root = std::env::temp_dir().join(format!("latticeray-orphans-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&root);
+        let job = root.join("jobs/job_1");
+        fs::create_dir_all(&job).unwrap();
+        fs::write(root.join(".77.0.tmp"), b"half").unwrap();
+        fs::write(job.join(".77.1.tmp"), b"half").unwrap();
+        fs::write(job.join("image.png"), b"whole").unwrap();
+        let blobs = FileBlobs::open(root.clone()).unwrap();
+        assert!(!root.join(".77.0.tmp").exists());
+        assert!(!job.join(".77.1.tmp").exists());
+        assert_eq!(
+            blobs.get("jobs/job_1/image.png").unwrap().unwrap(),
+            b"whole"
+        );
+        let _ = fs::remove_dir_all(&root);
     }
 }

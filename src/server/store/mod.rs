@@ -32,6 +32,8 @@ pub trait Store: Send + Sync {
         idempotency_key: Option<&str>,
     ) -> Result<(JobRecord, bool), StoreError>;
     fn job(&self, id: &str) -> Result<Option<JobRecord>, StoreError>;
+    /// The job first submitted with `key`, if any.
+    fn job_by_idempotency_key(&self, key: &str) -> Result<Option<JobRecord>, StoreError>;
     /// Jobs in submission order, optionally of one status.
     fn jobs(&self, status: Option<JobStatus>) -> Result<Vec<JobRecord>, StoreError>;
     /// Moves a job from `from` to `to` (with its error and stats); false when it was not in
@@ -46,6 +48,8 @@ pub trait Store: Send + Sync {
     ) -> Result<bool, StoreError>;
     /// Jobs per status.
     fn count_jobs(&self) -> Result<Vec<(JobStatus, u64)>, StoreError>;
+    /// Writes a record that nothing reads, to learn that the store takes writes.
+    fn probe_write(&self) -> Result<(), StoreError>;
 }
 
 /// Named byte objects (keys like `volumes/vol_….f32`, `jobs/job_…/image.png`). Every put
@@ -62,4 +66,10 @@ pub trait BlobStore: Send + Sync {
     fn get(&self, key: &str) -> Result<Option<Vec<u8>>, StoreError>;
     /// Removes the object, or every object under `key/`.
     fn delete(&self, key: &str) -> Result<(), StoreError>;
+    /// Writes, syncs and removes a small object, to learn that blobs can be stored.
+    fn probe_write(&self) -> Result<(), StoreError> {
+        const KEY: &str = "readiness.probe";
+        self.put(KEY, b"ok")?;
+        self.delete(KEY)
+    }
 }

@@ -97,4 +97,9 @@ impl JobRecord {
     pub fn result_key(id: &str, file: &str) -> String {
         format!("jobs/{id}/{file}")
     }
+
+    /// Where all of a job's result files are.
+    pub fn result_dir(id: &str) -> String {
+        format!("jobs/{id}")
+    }
 }

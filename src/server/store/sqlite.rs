@@ -35,6 +35,10 @@ CREATE TABLE IF NOT EXISTS jobs (
     idempotency_key TEXT UNIQUE
 );
 CREATE INDEX IF NOT EXISTS jobs_status ON jobs (status, seq);
+CREATE TABLE IF NOT EXISTS readiness (
+    id    INTEGER PRIMARY KEY CHECK (id = 1),
+    at_ms INTEGER NOT NULL
+);
 ";
 
 const JOB_COLUMNS: &str = "id, status, scene, error, stats, created_ms";
@@ -185,6 +189,27 @@ impl Store for SqliteStore {
         )?;
         tx.commit()?;
         Ok((job.clone(), true))
+    }
+
+    fn probe_write(&self) -> Result<(), StoreError> {
+        self.conn().execute(
+            "INSERT INTO readiness (id, at_ms) VALUES (1, ?1)
+             ON CONFLICT (id) DO UPDATE SET at_ms = excluded.at_ms",
+            [crate::server::ids::now_ms()],
+        )?;
+        Ok(())
+    }
+
+    fn job_by_idempotency_key(&self, key: &str) -> Result<Option<JobRecord>, StoreError> {
+        let found = self
+            .conn()
+            .query_row(
+                &format!("SELECT {JOB_COLUMNS} FROM jobs WHERE idempotency_key = ?1"),
+                [key],
+                job_from_row,
+            )
+            .optional()?;
+        found.transpose()
     }
 
     fn job(&self, id: &str) -> Result<Option<JobRecord>, StoreError> {

@@ -137,10 +137,22 @@ fn send(
             Err(e) => panic!("{method} {path}: no response: {e}"),
         }
     }
+    assert!(!raw.is_empty(), "{method} {path}: no response");
+    parse_response(&raw)
+}
+
+/// A response as read from the wire: status line, header fields, body (de-chunked).
+pub fn parse_response(raw: &[u8]) -> Response {
     let split = raw
         .windows(4)
         .position(|w| w == b"\r\n\r\n")
-        .unwrap_or_else(|| panic!("{method} {path}: no header end in {} bytes", raw.len()));
+        .unwrap_or_else(|| {
+            panic!(
+                "no header end in {} bytes: {}",
+                raw.len(),
+                String::from_utf8_lossy(&raw[..raw.len().min(200)])
+            )
+        });
     let head = String::from_utf8_lossy(&raw[..split]).to_string();
     let mut lines = head.split("\r\n");
     let status = lines
@@ -280,4 +292,85 @@ pub fn wait_finished(addr: SocketAddr, id: &str) -> Value {
     wait_for(addr, id, |s| {
         matches!(s, "succeeded" | "failed" | "canceled")
     })
+}
+
+/// `latticeray serve` as a child process on 127.0.0.1:<ephemeral>, its stderr (the log)
+/// collected, optionally under `ulimit -n`; killed when dropped.
+pub struct ServeProcess {
+    pub addr: SocketAddr,
+    child: std::process::Child,
+    log: std::sync::Arc<std::sync::Mutex<Vec<String>>>,
+    pub dir: PathBuf,
+}
+
+impl ServeProcess {
+    pub fn start(name: &str, open_files: Option<u32>, args: &[&str]) -> ServeProcess {
+        use std::io::BufRead;
+        let dir = data_dir(name);
+        let limit = open_files.map_or(String::new(), |n| format!("ulimit -n {n} && "));
+        let mut child = std::process::Command::new("sh")
+            .arg("-c")
+            .arg(format!(r#"{limit}exec "$0" serve "$@""#))
+            .arg(env!("CARGO_BIN_EXE_latticeray"))
+            .args(["--addr", "127.0.0.1:0", "--data"])
+            .arg(&dir)
+            .args(args)
+            .env_remove("LATTICERAY_TOKEN")
+            .env("RUST_LOG", "info")
+            .stdin(std::process::Stdio::null())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("latticeray serve starts");
+        let stderr = child.stderr.take().expect("stderr");
+        let log = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let (tx, rx) = std::sync::mpsc::channel();
+        let lines = log.clone();
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stderr).lines() {
+                let Ok(line) = line else { break };
+                if let Some(at) = line.find("listening addr=") {
+                    let rest = &line[at + "listening addr=".len()..];
+                    let addr = rest.split_whitespace().next().unwrap_or_default();
+                    let _ = tx.send(addr.to_string());
+                }
+                lines.lock().unwrap_or_else(|e| e.into_inner()).push(line);
+            }
+        });
+        let addr = rx
+            .recv_timeout(Duration::from_secs(30))
+            .expect("the server logs the address it listens on")
+            .parse()
+            .expect("a socket address");
+        ServeProcess {
+            addr,
+            child,
+            log,
+            dir,
+        }
+    }
+
+    /// The log lines so far.
+    pub fn log(&self) -> Vec<String> {
+        self.log.lock().unwrap_or_else(|e| e.into_inner()).clone()
+    }
+
+    /// The process's peak resident memory (VmHWM), in KiB.
+    pub fn peak_rss_kib(&self) -> u64 {
+        let status = std::fs::read_to_string(format!("/proc/{}/status", self.child.id()))
+            .expect("/proc status");
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix("VmHWM:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+            .expect("VmHWM")
+    }
+}
+
+impl Drop for ServeProcess {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
 }

@@ -1,0 +1,162 @@
+//! Jobs under a hostile or unlucky client: a cancel that stops the work, no results left by
+//! a job that did not succeed, replays that beat a full queue, an overload that logs once.
+
+use std::time::{Duration, Instant};
+
+use crate::support::server::*;
+use serde_json::{json, Value};
+
+/// A job that renders for seconds: a large antialiased image of a torus.
+fn long_scene() -> Value {
+    let mut s = scene(
+        json!({"synthetic": {"kind": "torus", "size": [48, 48, 48]}}),
+        [80.0, 60.0, 50.0],
+        1536,
+        1536,
+    );
+    s["camera"]["target"] = json!([23.5, 23.5, 23.5]);
+    s["image"]["antialias"] = json!(4);
+    s
+}
+
+fn tiny_scene() -> Value {
+    scene(json!({"synthetic": sphere24()}), [40.0; 3], 8, 8)
+}
+
+#[test]
+fn server_cancel_mid_render_stops_the_worker_and_stores_nothing() {
+    let server = TestServer::start("cancel-stops", |c| c.concurrent_jobs = 1);
+    let addr = server.addr;
+    let long = submit(addr, &long_scene());
+    // Rendering: past the volume and the surface (0.4), progress below 1 all the way.
+    let view = wait_for(addr, &long, |_| true);
+    let mut last = view;
+    let start = Instant::now();
+    while last["progress"].as_f64().unwrap_or(0.0) <= 0.45 {
+        assert_eq!(last["status"], "running", "{last}");
+        assert!(start.elapsed() < Duration::from_secs(120), "{last}");
+        std::thread::sleep(Duration::from_millis(20));
+        last = get(addr, &format!("/v1/jobs/{long}")).json();
+    }
+    let p = last["progress"].as_f64().unwrap_or(1.0);
+    assert!(p < 0.99, "a running job shows progress {p}");
+    let cancelled_at = Instant::now();
+    let r = request(addr, "DELETE", &format!("/v1/jobs/{long}"), &[], b"");
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    // The only worker takes the next job once the cancelled one has stopped.
+    let next = submit(addr, &tiny_scene());
+    let done = wait_finished(addr, &next);
+    let latency = cancelled_at.elapsed();
+    assert_eq!(done["status"], "succeeded", "{done}");
+    println!("cancel to the next job done: {} ms", latency.as_millis());
+    assert!(latency < Duration::from_secs(3), "{latency:?}");
+    // Never overwritten by a late success; nothing stored.
+    std::thread::sleep(Duration::from_millis(200));
+    let view = get(addr, &format!("/v1/jobs/{long}")).json();
+    assert_eq!(view["status"], "canceled", "{view}");
+    assert!(view["progress"].as_f64().unwrap_or(1.0) < 1.0, "{view}");
+    let image = get(addr, &format!("/v1/jobs/{long}/image.png"));
+    assert_eq!(image.status, 409);
+    assert!(!server.dir.join("blobs/jobs").join(&long).exists());
+}
+
+#[test]
+fn server_a_job_failing_to_store_leaves_no_partial_result() {
+    let server = TestServer::start("partial", |c| c.concurrent_jobs = 1);
+    let addr = server.addr;
+    let blocker = submit(addr, &long_scene());
+    let job = submit(addr, &tiny_scene());
+    // Its depth.npy cannot be written (a directory stands where the file goes), after
+    // image.png has been.
+    let depth = server.dir.join("blobs/jobs").join(&job).join("depth.npy");
+    std::fs::create_dir_all(depth.join("in-the-way")).expect("dir");
+    let r = request(addr, "DELETE", &format!("/v1/jobs/{blocker}"), &[], b"");
+    assert_eq!(r.status, 200);
+    let done = wait_finished(addr, &job);
+    assert_eq!(done["status"], "failed", "{done}");
+    let error = done["error"].as_str().unwrap_or_default();
+    assert!(error.contains("depth.npy"), "{error}");
+    assert!(
+        !error.contains(&server.dir.display().to_string()),
+        "{error}"
+    );
+    assert!(
+        !server.dir.join("blobs/jobs").join(&job).exists(),
+        "a failed job's files are left"
+    );
+}
+
+#[test]
+fn server_idempotent_replay_wins_over_a_full_queue() {
+    let server = TestServer::start("replay-full", |c| {
+        c.concurrent_jobs = 1;
+        c.queue_capacity = 1;
+    });
+    let addr = server.addr;
+    let running = submit(addr, &long_scene());
+    wait_for(addr, &running, |s| s == "running");
+    let keyed = |key: &str| {
+        request(
+            addr,
+            "POST",
+            "/v1/jobs",
+            &[
+                ("Content-Type", "application/json"),
+                ("Idempotency-Key", key),
+            ],
+            tiny_scene().to_string().as_bytes(),
+        )
+    };
+    let first = keyed("replay-1");
+    assert_eq!(
+        first.status,
+        202,
+        "{}",
+        String::from_utf8_lossy(&first.body)
+    );
+    let full = keyed("replay-2");
+    assert_eq!(full.status, 503);
+    assert_eq!(full.error_code(), "queue_full");
+    let replay = keyed("replay-1");
+    assert_eq!(
+        replay.status,
+        202,
+        "{}",
+        String::from_utf8_lossy(&replay.body)
+    );
+    assert_eq!(replay.json()["id"], first.json()["id"]);
+    for bad in ["with space", "", &"k".repeat(201)] {
+        let r = keyed(bad);
+        assert_eq!(r.status, 400, "{bad:?}");
+        assert_eq!(r.error_code(), "invalid_idempotency_key");
+        assert!(r.message().contains("Idempotency-Key"), "{}", r.message());
+    }
+    let _ = request(addr, "DELETE", &format!("/v1/jobs/{running}"), &[], b"");
+}
+
+#[test]
+fn server_overload_logs_one_warning() {
+    let server = ServeProcess::start(
+        "overload-log",
+        None,
+        &["--queue-capacity", "1", "--concurrent-jobs", "1"],
+    );
+    let addr = server.addr;
+    let running = submit(addr, &long_scene());
+    wait_for(addr, &running, |s| s == "running");
+    submit(addr, &tiny_scene());
+    for _ in 0..40 {
+        let r = post_json(addr, "/v1/jobs", &tiny_scene());
+        assert_eq!(r.status, 503);
+        assert_eq!(r.error_code(), "queue_full");
+        assert!(r.header("retry-after").is_some());
+    }
+    let _ = request(addr, "DELETE", &format!("/v1/jobs/{running}"), &[], b"");
+    std::thread::sleep(Duration::from_millis(300));
+    let log = server.log();
+    let warnings: Vec<&String> = log.iter().filter(|l| l.contains("WARN")).collect();
+    let errors: Vec<&String> = log.iter().filter(|l| l.contains("ERROR")).collect();
+    assert_eq!(warnings.len(), 1, "{warnings:#?}");
+    assert!(warnings[0].contains("queue is full"), "{}", warnings[0]);
+    assert!(errors.is_empty(), "{errors:#?}");
+}
