@@ -26,6 +26,10 @@ fn positive(description: &str) -> Schema {
         .into()
 }
 
+fn at_least(min: f64, description: &str) -> Schema {
+    of_type(Type::Number, description).minimum(Some(min)).into()
+}
+
 fn vec3(description: &str) -> Schema {
     ArrayBuilder::new()
         .items(of_type(Type::Number, "world units"))
@@ -274,10 +278,10 @@ pub fn scene() -> Schema {
                     "Blinn–Phong material",
                     vec![
                         ("color", s(vec3("RGB in 0..1"))),
-                        ("ambient", s(number("weight"))),
-                        ("diffuse", s(number("weight"))),
-                        ("specular", s(number("weight"))),
-                        ("shininess", s(number("exponent"))),
+                        ("ambient", s(at_least(0.0, "weight ≥ 0"))),
+                        ("diffuse", s(at_least(0.0, "weight ≥ 0"))),
+                        ("specular", s(at_least(0.0, "weight ≥ 0"))),
+                        ("shininess", s(at_least(1.0, "exponent ≥ 1"))),
                     ],
                     &[],
                 )),

@@ -90,7 +90,7 @@ fn server_framing_errors_are_json_and_name_the_field() {
     let many = format!("GET /healthz HTTP/1.1\r\n{many}\r\n");
     let big = format!(
         "GET /healthz HTTP/1.1\r\nX-Big: {}\r\n\r\n",
-        "b".repeat(500_000)
+        "b".repeat(1 << 20)
     );
     let cases: [(&[u8], u16, &str, &str); 7] = [
         (

@@ -29,8 +29,7 @@ fn server_cancel_mid_render_stops_the_worker_and_stores_nothing() {
     let addr = server.addr;
     let long = submit(addr, &long_scene());
     // Rendering: past the volume and the surface (0.4), progress below 1 all the way.
-    let view = wait_for(addr, &long, |_| true);
-    let mut last = view;
+    let mut last = wait_for(addr, &long, |s| s == "running");
     let start = Instant::now();
     while last["progress"].as_f64().unwrap_or(0.0) <= 0.45 {
         assert_eq!(last["status"], "running", "{last}");
