@@ -9,7 +9,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use sha2::{Digest, Sha256};
 
-pub use crate::job::scene::VOLUME_ID_PREFIX;
+pub use crate::job::scene::{shown, VOLUME_ID_PREFIX};
 pub const JOB_ID_PREFIX: &str = "job_";
 
 /// Hex digits kept from the hash: 128 bits.
@@ -58,4 +58,19 @@ pub fn now_ms() -> i64 {
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_millis() as i64)
         .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn long_ids_are_cut_in_messages() {
+        assert_eq!(shown("job_abc"), "job_abc");
+        let long = "x".repeat(10_000);
+        let s = shown(&long);
+        assert!(s.starts_with(&"x".repeat(64)), "{s}");
+        assert!(s.ends_with("… (10000 characters)"), "{s}");
+        assert!(s.chars().count() < 100, "{s}");
+    }
 }

@@ -8,6 +8,7 @@ use super::config::Config;
 use super::live::LiveJobs;
 use super::metrics::Metrics;
 use super::queue::JobQueue;
+use super::readiness::Readiness;
 use super::store::{BlobStore, Store};
 
 pub struct AppState {
@@ -22,4 +23,8 @@ pub struct AppState {
     pub spool_dir: PathBuf,
     /// Held while a job is checked against the queue's room and enqueued.
     pub submit: Mutex<()>,
+    /// One permit per upload being decoded (`--concurrent-decodes`).
+    pub decodes: tokio::sync::Semaphore,
+    /// The last readiness probe (`GET /readyz`).
+    pub readiness: Readiness,
 }

@@ -15,16 +15,48 @@ pub struct FileBlobs {
 
 static NEXT_TEMP: AtomicU64 = AtomicU64::new(0);
 
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
+/// The error of an I/O failure on blob `key`, named by its key, never by its path.
+fn io(key: &str) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
     move |source| StoreError::Io {
-        path: path.display().to_string(),
+        what: format!("blob {key}"),
         source,
     }
 }
 
+/// Removes the temporaries (`.….tmp`) under `dir` that a process killed mid-write left;
+/// returns how many.
+fn remove_orphans(dir: &Path) -> std::io::Result<usize> {
+    let mut removed = 0;
+    for entry in fs::read_dir(dir)? {
+        let entry = entry?;
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if entry.file_type()?.is_dir() {
+            removed += remove_orphans(&entry.path())?;
+        } else if name.starts_with('.') && name.ends_with(".tmp") {
+            fs::remove_file(entry.path())?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
 impl FileBlobs {
+    /// Opens the blob directory (created if missing) and removes the temporaries a
+    /// previous process left: nothing refers to them.
     pub fn open(root: PathBuf) -> Result<FileBlobs, StoreError> {
-        fs::create_dir_all(&root).map_err(io(&root))?;
+        let what = |source| StoreError::Io {
+            what: "the blob directory".into(),
+            source,
+        };
+        fs::create_dir_all(&root).map_err(what)?;
+        let removed = remove_orphans(&root).map_err(what)?;
+        if removed > 0 {
+            tracing::info!(
+                removed,
+                "temporary blob files of an interrupted write removed"
+            );
+        }
         Ok(FileBlobs { root })
     }
 
@@ -63,7 +95,7 @@ impl BlobStore for FileBlobs {
     ) -> Result<(), StoreError> {
         let path = self.path(key)?;
         let dir = path.parent().unwrap_or(&self.root).to_path_buf();
-        fs::create_dir_all(&dir).map_err(io(&dir))?;
+        fs::create_dir_all(&dir).map_err(io(key))?;
         let temp = dir.join(format!(
             ".{}.{}.tmp",
             std::process::id(),
@@ -82,7 +114,7 @@ impl BlobStore for FileBlobs {
             // Best effort: the temporary may not exist when creating it failed.
             let _ = fs::remove_file(&temp);
         }
-        result.map_err(io(&path))
+        result.map_err(io(key))
     }
 
     fn open(&self, key: &str) -> Result<Option<Box<dyn Read + Send>>, StoreError> {
@@ -93,7 +125,7 @@ impl BlobStore for FileBlobs {
                 f,
             )))),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(io(&path)(e)),
+            Err(e) => Err(io(key)(e)),
         }
     }
 
@@ -102,7 +134,7 @@ impl BlobStore for FileBlobs {
         match fs::read(&path) {
             Ok(b) => Ok(Some(b)),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(io(&path)(e)),
+            Err(e) => Err(io(key)(e)),
         }
     }
 
@@ -116,7 +148,31 @@ impl BlobStore for FileBlobs {
         match result {
             Ok(()) => Ok(()),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-            Err(e) => Err(io(&path)(e)),
+            Err(e) => Err(io(key)(e)),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn opening_removes_the_temporaries_of_an_interrupted_write() {
+        let root = std::env::temp_dir().join(format!("latticeray-orphans-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&root);
+        let job = root.join("jobs/job_1");
+        fs::create_dir_all(&job).unwrap();
+        fs::write(root.join(".77.0.tmp"), b"half").unwrap();
+        fs::write(job.join(".77.1.tmp"), b"half").unwrap();
+        fs::write(job.join("image.png"), b"whole").unwrap();
+        let blobs = FileBlobs::open(root.clone()).unwrap();
+        assert!(!root.join(".77.0.tmp").exists());
+        assert!(!job.join(".77.1.tmp").exists());
+        assert_eq!(
+            blobs.get("jobs/job_1/image.png").unwrap().unwrap(),
+            b"whole"
+        );
+        let _ = fs::remove_dir_all(&root);
     }
 }

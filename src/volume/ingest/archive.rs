@@ -14,16 +14,36 @@ pub(crate) const ZIP_MAGIC: &[u8; 4] = b"PK\x03\x04";
 /// More files than this are not one series.
 const MAX_FILES: usize = 100_000;
 
-fn too_big(what: &str) -> VolumeError {
+fn too_big(what: &str, max_samples: u64) -> VolumeError {
     VolumeError::Dicom(format!(
-        "{what} holds more than {} bytes, more than a series of the largest volume",
-        max_series_bytes()
+        "{what} holds more than {} bytes, more than a series of the largest volume \
+         ({max_samples} samples)",
+        max_series_bytes(max_samples)
     ))
+}
+
+/// A whole stream (an uploaded zip) in memory, refused past what a series may hold.
+pub(crate) fn read_capped<R: Read>(
+    reader: R,
+    max_samples: u64,
+    name: &str,
+) -> Result<Vec<u8>, VolumeError> {
+    let cap = max_series_bytes(max_samples);
+    let mut bytes = Vec::new();
+    reader
+        .take(cap + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| super::sample::io_error(name, e))?;
+    if bytes.len() as u64 > cap {
+        return Err(too_big(name, max_samples));
+    }
+    Ok(bytes)
 }
 
 /// The members of a zip (directories left out).
 pub(crate) fn zip_members<R: Read + Seek>(
     reader: R,
+    max_samples: u64,
 ) -> Result<Vec<(String, Vec<u8>)>, VolumeError> {
     let mut zip = zip::ZipArchive::new(reader)
         .map_err(|e| VolumeError::Dicom(format!("the zip cannot be read: {e}")))?;
@@ -33,7 +53,7 @@ pub(crate) fn zip_members<R: Read + Seek>(
             zip.len()
         )));
     }
-    let mut left = max_series_bytes();
+    let mut left = max_series_bytes(max_samples);
     let mut files = Vec::new();
     for i in 0..zip.len() {
         let mut member = zip
@@ -54,19 +74,22 @@ pub(crate) fn zip_members<R: Read + Seek>(
             .map_err(|e| VolumeError::Dicom(format!("zip member {name} cannot be read: {e}")))?;
         left = left
             .checked_sub(bytes.len() as u64)
-            .ok_or_else(|| too_big("the zip"))?;
+            .ok_or_else(|| too_big("the zip", max_samples))?;
         files.push((name, bytes));
     }
     Ok(files)
 }
 
 /// The files of a directory and its subdirectories, names relative to it.
-pub(crate) fn directory_files(dir: &Path) -> Result<Vec<(String, Vec<u8>)>, VolumeError> {
+pub(crate) fn directory_files(
+    dir: &Path,
+    max_samples: u64,
+) -> Result<Vec<(String, Vec<u8>)>, VolumeError> {
     let io = |e: std::io::Error| VolumeError::Io {
         path: dir.display().to_string(),
         message: e.to_string(),
     };
-    let mut left = max_series_bytes();
+    let mut left = max_series_bytes(max_samples);
     let mut files = Vec::new();
     let mut pending = vec![dir.to_path_buf()];
     while let Some(d) = pending.pop() {
@@ -90,7 +113,7 @@ pub(crate) fn directory_files(dir: &Path) -> Result<Vec<(String, Vec<u8>)>, Volu
             let bytes = fs::read(&path).map_err(io)?;
             left = left
                 .checked_sub(bytes.len() as u64)
-                .ok_or_else(|| too_big("the directory"))?;
+                .ok_or_else(|| too_big("the directory", max_samples))?;
             let name = path
                 .strip_prefix(dir)
                 .unwrap_or(&path)

@@ -12,7 +12,7 @@ use dicom_object::file::ReadPreamble;
 use dicom_object::{DefaultDicomObject, OpenFileOptions, Tag};
 use dicom_pixeldata::PixelDecoder;
 
-use super::sample::{self, MAX_SAMPLES};
+use super::sample::{self, DType};
 use crate::geometry::{cross, dot, length, sub, Affine};
 use crate::volume::{CubicVolume, VolumeError};
 
@@ -43,9 +43,13 @@ fn bad(message: String) -> VolumeError {
     VolumeError::Dicom(message)
 }
 
-/// A series from its files' bytes, each with the name used in messages. Files that are not
-/// DICOM (no "DICM" after the 128-byte preamble) and DICOMDIR indexes are skipped.
-pub fn read_dicom_series(files: Vec<(String, Vec<u8>)>) -> Result<CubicVolume, VolumeError> {
+/// A series from its files' bytes, each with the name used in messages, of at most
+/// `max_samples` samples. Files that are not DICOM (no "DICM" after the 128-byte preamble)
+/// and DICOMDIR indexes are skipped.
+pub fn read_dicom_series(
+    files: Vec<(String, Vec<u8>)>,
+    max_samples: u64,
+) -> Result<CubicVolume, VolumeError> {
     let mut slices = Vec::new();
     for (name, bytes) in files {
         if !is_dicom(&bytes) || name.rsplit('/').next() == Some("DICOMDIR") {
@@ -53,7 +57,7 @@ pub fn read_dicom_series(files: Vec<(String, Vec<u8>)>) -> Result<CubicVolume, V
         }
         slices.push(parse_slice(name, &bytes)?);
     }
-    assemble(slices)
+    assemble(slices, max_samples)
 }
 
 /// Whether `bytes` start like a DICOM file: a 128-byte preamble, then "DICM".
@@ -153,7 +157,7 @@ fn parse_slice(name: String, bytes: &[u8]) -> Result<Slice, VolumeError> {
 }
 
 /// Checks that the slices are one regular series, sorts them and decodes their samples.
-fn assemble(mut slices: Vec<Slice>) -> Result<CubicVolume, VolumeError> {
+fn assemble(mut slices: Vec<Slice>, max_samples: u64) -> Result<CubicVolume, VolumeError> {
     if slices.len() < 2 {
         return Err(bad(format!(
             "found {} DICOM slice(s): a volume needs at least 2 slices of one series",
@@ -206,7 +210,9 @@ fn assemble(mut slices: Vec<Slice>) -> Result<CubicVolume, VolumeError> {
     }
     let (rows, columns) = (slices[0].rows, slices[0].columns);
     let dims = [columns, rows, n];
-    sample::sample_count(dims, 1)?;
+    // Refused from the headers, before any pixel data is decoded.
+    let count = sample::sample_count(dims, 1)?;
+    sample::check_decoded(count, DType::I16, max_samples)?;
     let mut data = Vec::with_capacity(columns * rows * n);
     for s in &slices {
         data.extend(decode(s)?);
@@ -260,8 +266,8 @@ fn decode(s: &Slice) -> Result<Vec<f32>, VolumeError> {
     Ok(values)
 }
 
-/// The largest number of bytes a series' files may hold together: every sample as f64,
-/// plus headers.
-pub(crate) fn max_series_bytes() -> u64 {
-    MAX_SAMPLES * 8 + (64 << 20)
+/// The largest number of bytes the files of a series of at most `max_samples` samples may
+/// hold together: every sample as f64, plus headers.
+pub(crate) fn max_series_bytes(max_samples: u64) -> u64 {
+    max_samples * 8 + (64 << 20)
 }
