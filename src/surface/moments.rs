@@ -17,6 +17,16 @@
 //! operator's l, averaged over directions. The synthetic edges have the profile
 //! ½ + ½·tanh(s/w), w = `edge_width` (1 world unit by default, the width of the synthetic
 //! volumes' edges and about that of a CT edge after resampling).
+//!
+//! A curved edge leaves a bias that a planar table cannot know: the bright side of a convex
+//! edge fills less of the window than a plane at the same l, so the operator puts the edge
+//! too far into it, by about a quarter of H·R² (H the mean curvature, (κ1 + κ2)/2). The
+//! window's own second-order moments measure that curvature (the Hessian of its
+//! least-squares quadratic across n over the slope along n), and the table holds, per l,
+//! the l shift per unit of that measure, built from synthetic spherical edges as the planar
+//! part is from planes.
+
+use rayon::prelude::*;
 
 use crate::geometry::{add_i, dot, length};
 use crate::lattice::{Lattice, LatticeGrid, StorageWindow};
@@ -31,6 +41,20 @@ use super::solve::solve_spd;
 /// blend starts above it), a ramp or a distance field all but 1.
 const SMOOTH_FROM: f64 = 0.9999;
 const SMOOTH_TO: f64 = 0.99999;
+
+/// The window's curvature measure is clamped to this (window radii⁻¹): an edge bent more
+/// tightly than the window is not one the operator can place.
+const CURVATURE_LIMIT: f64 = 1.0;
+
+/// The radius of the table's spherical edges, in window radii: curved enough to measure the
+/// shift, flat enough to stay where it is linear in the curvature.
+const TABLE_SPHERE_RADIUS: f64 = 8.0;
+
+/// Directions the curvature gains average over, and the table entries between two measured
+/// gains: a gain varies slowly with the direction and with l, and each direction costs two
+/// windows.
+const GAIN_DIRECTIONS: usize = 16;
+const GAIN_STRIDE: usize = 2;
 
 /// One lattice point of the window: its offset (lattice units), its position scaled by
 /// 1/R (world), and its weight.
@@ -71,12 +95,15 @@ pub struct MomentOperator {
 /// One entry of the bias table: for planar edges 0 → 1 of the table's width at a true l,
 /// averaged over directions, the operator's l, M0 and |M1|. The moments are linear in the
 /// values, so an edge h → h + k has M0 = h·Σw + k·m0 and |M1| = k·m1: they give its levels.
+/// And for spherical edges at that l, how far the planar correction's l lies beyond the
+/// true one per unit of the window's curvature measure.
 #[derive(Debug, Clone, Copy)]
 struct TableEntry {
     operator_l: f64,
     true_l: f64,
     m0: f64,
     m1: f64,
+    curvature_gain: f64,
 }
 
 /// The raw moments of one window.
@@ -137,6 +164,7 @@ impl MomentOperator {
         };
         op.gram_inverse = gram_inverse(&op.taps);
         op.table = op.bias_table(edge_width);
+        op.add_curvature_gains(edge_width);
         op
     }
 
@@ -168,11 +196,111 @@ impl MomentOperator {
                     true_l: l_true,
                     m0: m0 / c,
                     m1: m1 / c,
+                    curvature_gain: 0.0,
                 });
             }
         }
         table.sort_by(|a, b| a.operator_l.total_cmp(&b.operator_l));
         table
+    }
+
+    /// Each entry's `curvature_gain`: over `GAIN_DIRECTIONS` directions, a convex and a concave
+    /// spherical edge of radius `TABLE_SPHERE_RADIUS` through the entry's true l; the gain is
+    /// the difference of their planar-corrected l over that of their curvature measures
+    /// (the pair cancels what is even in the curvature). Measured at every `GAIN_STRIDE`-th
+    /// entry and the last, linear in the operator's l between them.
+    fn add_curvature_gains(&mut self, edge_width: f64) {
+        let last = self.table.len().saturating_sub(1);
+        let measured: Vec<(usize, f64)> = (0..self.table.len())
+            .filter(|&i| i % GAIN_STRIDE == 0 || i == last)
+            .collect::<Vec<_>>()
+            .par_iter()
+            .map(|&i| (i, self.curvature_gain(self.table[i].true_l, edge_width)))
+            .collect();
+        for pair in measured.windows(2) {
+            let ((i, gi), (j, gj)) = (pair[0], pair[1]);
+            let (li, lj) = (self.table[i].operator_l, self.table[j].operator_l);
+            for entry in &mut self.table[i..=j] {
+                let f = if lj > li {
+                    (entry.operator_l - li) / (lj - li)
+                } else {
+                    0.0
+                };
+                entry.curvature_gain = gi + f * (gj - gi);
+            }
+        }
+        if let [(i, g)] = measured[..] {
+            self.table[i].curvature_gain = g;
+        }
+    }
+
+    /// The curvature gain of spherical edges through `l_true` (see `add_curvature_gains`).
+    fn curvature_gain(&self, l_true: f64, edge_width: f64) -> f64 {
+        let rho = TABLE_SPHERE_RADIUS;
+        let (mut dl, mut dk) = (0.0, 0.0);
+        for n in &fibonacci_sphere(GAIN_DIRECTIONS) {
+            let sided = |convex: f64| {
+                // The sphere's centre lies on the bright side for a convex edge.
+                let c = n.map(|v| v * (l_true + convex * rho));
+                let m = self.moments(|tap| {
+                    let r = length([0, 1, 2].map(|i| tap.x[i] - c[i]));
+                    let s = convex * (rho - r) * self.radius;
+                    0.5 + 0.5 * (s / edge_width).tanh()
+                });
+                let (l, n) = self.edge(&m)?;
+                let entry = self.corrected(l)?;
+                // The level the edge's middle crosses: the iso shift's own curvature bias
+                // (its levels come from the moments) counts too.
+                let l = entry.true_l + self.iso_shift(&m, &entry, 0.5) / self.radius;
+                Some((l, Self::curvature(&self.quadratic(&m), n)))
+            };
+            if let (Some(a), Some(b)) = (sided(1.0), sided(-1.0)) {
+                dl += a.0 - b.0;
+                dk += a.1 - b.1;
+            }
+        }
+        if dk.abs() > 1e-12 {
+            dl / dk
+        } else {
+            0.0
+        }
+    }
+
+    /// The window's weighted least-squares quadratic, as weights of the ten `Basis`
+    /// monomials: the moments are that fit's right-hand side, so it costs one 10×10 product.
+    fn quadratic(&self, m: &Moments) -> [f64; 10] {
+        let b = m.as_basis();
+        let mut beta = [0.0; 10];
+        for (row, out) in self.gram_inverse.iter().zip(beta.iter_mut()) {
+            *out = row.iter().zip(&b).map(|(a, v)| a * v).sum();
+        }
+        beta
+    }
+
+    /// The window's curvature measure across n (the unit normal towards the bright side),
+    /// in window radii⁻¹: minus the trace of its quadratic's Hessian in the plane across n,
+    /// over the quadratic's slope along n. Positive where the bright side is convex. With
+    /// the exact Hessian and gradient of a field whose level sets are spheres of radius r it
+    /// would be 2R/r at any profile; the window's quadratic only approximates them, which
+    /// the table's curvature gains calibrate.
+    fn curvature(beta: &[f64; 10], n: [f64; 3]) -> f64 {
+        let h = [
+            [2.0 * beta[4], beta[5], beta[6]],
+            [beta[5], 2.0 * beta[7], beta[8]],
+            [beta[6], beta[8], 2.0 * beta[9]],
+        ];
+        let slope = dot([beta[1], beta[2], beta[3]], n);
+        let along: f64 = (0..3)
+            .map(|a| (0..3).map(|b| n[a] * h[a][b] * n[b]).sum::<f64>())
+            .sum();
+        let across = h[0][0] + h[1][1] + h[2][2] - along;
+        let k = -across / slope;
+        // Also 0 for NaN: a window without slope has no edge to bend.
+        if k.is_finite() {
+            k.clamp(-CURVATURE_LIMIT, CURVATURE_LIMIT)
+        } else {
+            0.0
+        }
     }
 
     fn moments(&self, value: impl Fn(&Tap) -> f64) -> Moments {
@@ -221,6 +349,7 @@ impl MomentOperator {
             true_l: mix(a.true_l, b.true_l),
             m0: mix(a.m0, b.m0),
             m1: mix(a.m1, b.m1),
+            curvature_gain: mix(a.curvature_gain, b.curvature_gain),
         })
     }
 
@@ -297,10 +426,12 @@ impl MomentOperator {
     /// on distance fields, and on edges much wider than the window (finely resampled CT),
     /// it alone would find no surface at all.
     fn choose(&self, m: &Moments, iso: f64, shift_to_iso: bool) -> Option<Estimate> {
+        let beta = self.quadratic(m);
         let step = self.edge(m).and_then(|(l, n)| {
             let entry = self.corrected(l)?;
+            let l = entry.true_l - entry.curvature_gain * Self::curvature(&beta, n);
             Some(Estimate {
-                distance: -(entry.true_l * self.radius
+                distance: -(l * self.radius
                     + if shift_to_iso {
                         self.iso_shift(m, &entry, iso)
                     } else {
@@ -312,7 +443,7 @@ impl MomentOperator {
         // Blended by how smooth the window is, so that neighbouring cells on either side
         // of the threshold do not disagree (their normals come from these distances).
         let smooth = self
-            .smooth_crossing(m, iso)
+            .smooth_crossing(m, &beta, iso)
             .map(|(e, share)| {
                 let t = ((share - SMOOTH_FROM) / (SMOOTH_TO - SMOOTH_FROM)).clamp(0.0, 1.0);
                 (e, t * t * (3.0 - 2.0 * t))
@@ -338,17 +469,9 @@ impl MomentOperator {
 
     /// The iso crossing, along its gradient at the centre, of the window's weighted
     /// least-squares quadratic when it lies inside the window, and the share of the
-    /// window's variance that quadratic explains. The moments are that fit's right-hand
-    /// side, so it costs one 10×10 product.
-    fn smooth_crossing(&self, m: &Moments, iso: f64) -> Option<(Estimate, f64)> {
-        let b = [
-            m.m0, m.m1[0], m.m1[1], m.m1[2], m.m2[0][0], m.m2[0][1], m.m2[0][2], m.m2[1][1],
-            m.m2[1][2], m.m2[2][2],
-        ];
-        let mut beta = [0.0; 10];
-        for (row, out) in self.gram_inverse.iter().zip(beta.iter_mut()) {
-            *out = row.iter().zip(&b).map(|(a, v)| a * v).sum();
-        }
+    /// window's variance that quadratic explains.
+    fn smooth_crossing(&self, m: &Moments, beta: &[f64; 10], iso: f64) -> Option<(Estimate, f64)> {
+        let b = m.as_basis();
         let mean_square = m.m0 * m.m0 / self.s0;
         let variance = m.sq - mean_square;
         let explained: f64 = beta.iter().zip(&b).map(|(x, v)| x * v).sum::<f64>() - mean_square;
@@ -414,6 +537,17 @@ fn gram_inverse(taps: &[Tap]) -> [[f64; 10]; 10] {
         }
     }
     inverse
+}
+
+impl Moments {
+    /// The ten moments in `Basis` order.
+    fn as_basis(&self) -> [f64; 10] {
+        let (m1, m2) = (self.m1, self.m2);
+        [
+            self.m0, m1[0], m1[1], m1[2], m2[0][0], m2[0][1], m2[0][2], m2[1][1], m2[1][2],
+            m2[2][2],
+        ]
+    }
 }
 
 /// The moments of a window from its tap values and bases, in tap order.

@@ -106,6 +106,26 @@ fn sphere_meets_the_goal_on_bcc_with_the_paper_line() {
 }
 
 #[test]
+fn the_moment_estimator_renders_the_sphere_unbiased_on_bcc_and_fcc() {
+    // The paper's estimator, from the samples alone; its goal is a depth p95 of at most
+    // 0.15 voxel and a mean normal error of at most 0.5°, and these bounds are tighter.
+    // The silhouette bound is 5 of the ~12,300 pixels.
+    let bounds = Bounds {
+        silhouette: 0.0004,
+        normal_mean: 0.1,
+        normal_p95: 0.2,
+        depth_p95: 0.02,
+    };
+    for kind in ["bcc", "fcc"] {
+        let mut scene = sphere_scene(kind, "line", 256);
+        scene["surface"] = json!({"estimator": "moments"});
+        let e = render(scene).stats.errors.unwrap();
+        println!("sphere r=20 64³ {kind} ρ1 moments line 256²: {e:?}");
+        assert_within(&format!("sphere {kind} moments"), &e, &bounds);
+    }
+}
+
+#[test]
 fn every_lattice_and_tracer_renders_the_sphere_accurately() {
     // BCC and FCC match the silhouette exactly: their bound is 2 of the ~3,070 pixels.
     let bounds = |kind| match kind {

@@ -126,13 +126,54 @@ fn sphere_gradient_estimator_meets_its_goal_on_bcc() {
 }
 
 #[test]
-fn sphere_moment_estimator_meets_its_goal_on_bcc() {
-    let e = sphere_errors(LatticeKind::Bcc, true);
-    println!("sphere r=20, 64³, BCC ρ=1, moments: {e:?}");
-    assert!(e.dist_p95 <= 0.08, "{e:?}");
-    // The mean is the curvature bias that the planar bias table leaves.
-    assert!(e.dist_mean <= 0.06, "{e:?}");
-    assert!(e.normal_p95 <= 0.4, "{e:?}");
+fn sphere_moment_estimator_meets_its_goal_on_bcc_and_fcc() {
+    for kind in [LatticeKind::Bcc, LatticeKind::Fcc] {
+        let e = sphere_errors(kind, true);
+        println!("sphere r=20, 64³, {kind} ρ=1, moments: {e:?}");
+        assert!(e.dist_p95 <= 0.015, "{kind} {e:?}");
+        // The mean is what the curvature correction leaves of the bias of a curved edge.
+        assert!(e.dist_mean <= 0.006, "{kind} {e:?}");
+        assert!(e.normal_p95 <= 0.3, "{kind} {e:?}");
+    }
+}
+
+/// The mean signed distance error of the moment estimator's band cells on spheres of three
+/// radii (cube sides, positive where the estimate lies outside the truth): a curved edge
+/// biases the step operator by about a quarter of κ·R², in proportion to 1/radius, and the
+/// curvature correction must remove it at every radius.
+#[test]
+fn moment_estimator_has_no_curvature_bias() {
+    for kind in [LatticeKind::Bcc, LatticeKind::Fcc] {
+        for radius in [10.0, 20.0, 28.0] {
+            let spec = SyntheticSpec::new(
+                [64; 3],
+                Shape::Sphere {
+                    radius,
+                    center: [31.5; 3],
+                },
+            )
+            .unwrap();
+            let volume = sample_on_lattice(&spec, kind, 1.0).unwrap();
+            let field = spec.field();
+            let f = AnalyticScalarField(field.as_ref());
+            let s = build(&volume, &f, true, spec.world_max(), 0.0);
+            let a = s.lattice().spacing();
+            let truth = sphere_truth(radius);
+            let signed: Vec<f64> = s
+                .band()
+                .points()
+                .filter_map(|p| {
+                    let x = s.lattice().point_to_world(p);
+                    let inner = (0..3).all(|i| x[i] >= 4.0 * a && x[i] <= 63.0 - 4.0 * a);
+                    inner.then(|| (s.distance(p).unwrap() - truth(x).0) / a)
+                })
+                .collect();
+            let mean = signed.iter().sum::<f64>() / signed.len() as f64;
+            println!("sphere r={radius}, 64³, {kind} ρ=1, moments: mean signed error {mean:.5}");
+            assert!(signed.len() > 1000, "{kind} r {radius}");
+            assert!(mean.abs() <= 0.0018, "{kind} r {radius}: {mean}");
+        }
+    }
 }
 
 /// A planar tanh edge v = ½ + ½·tanh(n·x − c) (width 1, like the synthetic volumes).
@@ -200,8 +241,8 @@ fn planes_at_many_offsets_and_orientations() {
         // CC's band is two cells thin, so its quadratic models are the noisiest.
         let (gn, md, mn) = match kind {
             LatticeKind::Cc => (0.35, 0.06, 2.0),
-            LatticeKind::Bcc => (0.35, 0.025, 0.4),
-            LatticeKind::Fcc => (0.2, 0.025, 0.25),
+            LatticeKind::Bcc => (0.35, 0.02, 0.4),
+            LatticeKind::Fcc => (0.2, 0.02, 0.25),
         };
         assert!(
             g.dist_p95 <= 0.0045 && g.normal_p95 <= gn,
@@ -250,9 +291,9 @@ fn torus_accuracy() {
             let (d, n) = match (moments, kind) {
                 (false, LatticeKind::Bcc) => (0.0045, 0.4),
                 (false, _) => (0.0045, 0.8),
-                (true, LatticeKind::Cc) => (0.14, 2.5),
-                (true, LatticeKind::Bcc) => (0.11, 1.0),
-                (true, LatticeKind::Fcc) => (0.11, 1.5),
+                (true, LatticeKind::Cc) => (0.06, 2.5),
+                (true, LatticeKind::Bcc) => (0.02, 0.8),
+                (true, LatticeKind::Fcc) => (0.015, 1.2),
             };
             assert!(
                 e.dist_p95 <= d && e.normal_p95 <= n,
