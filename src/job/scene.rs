@@ -120,7 +120,7 @@ pub enum VolumeSpec {
 }
 
 /// `{"file": …}`: raw files need `dims` and `dtype` (and take `endian`, `spacing`);
-/// NIfTI and NRRD files carry their own header and need only `path`.
+/// NIfTI, NRRD and MetaImage files carry their own header and need only `path`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FileVolume {

@@ -69,7 +69,7 @@ pub enum VolumeError {
         found: String,
         supported: &'static str,
     },
-    #[error("the gzip data is truncated or corrupt: {0}")]
+    #[error("the compressed data (gzip or zlib) is truncated or corrupt: {0}")]
     Gzip(String),
     #[error("the {format} file is {found}: only 3-D volumes are supported")]
     NotThreeD { format: &'static str, found: String },
@@ -79,9 +79,16 @@ pub enum VolumeError {
     NrrdHeader { line: usize, message: String },
     #[error("NIfTI header: {0}")]
     NiftiHeader(String),
+    #[error("MetaImage header line {line}: {message}")]
+    MetaImageHeader { line: usize, message: String },
     #[error(
-        "cannot tell the format of {what}: it is neither NIfTI-1 (.nii, .nii.gz) nor NRRD \
-         (.nrrd), so raw data needs dims, dtype, endian and spacing"
+        "the MetaImage header names a separate data file ('{0}'), but an upload is one file: \
+         send a .mha with ElementDataFile = LOCAL"
+    )]
+    MetaImageDetached(String),
+    #[error(
+        "cannot tell the format of {what}: it is neither NIfTI-1 (.nii, .nii.gz), NRRD \
+         (.nrrd) nor MetaImage (.mha, .mhd), so raw data needs dims, dtype, endian and spacing"
     )]
     UnknownFormat { what: String },
     #[error("cannot read {path}: {message}")]

@@ -7,6 +7,7 @@ mod cli;
 mod examples;
 mod ingest_fuzz;
 mod ingest_lattice;
+mod ingest_metaimage;
 mod ingest_nifti;
 mod ingest_nrrd;
 mod ingest_raw;

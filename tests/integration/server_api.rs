@@ -116,6 +116,23 @@ fn nrrd_body_needs_no_query() {
 }
 
 #[test]
+fn metaimage_body_needs_no_query_and_must_hold_its_data() {
+    let server = TestServer::start("metaimage", |_| {});
+    let header = "ObjectType = Image\nNDims = 3\nDimSize = 4 3 2\nElementType = MET_UCHAR\n\
+                  ElementSpacing = 1 1 2\n";
+    let mut body = format!("{header}ElementDataFile = LOCAL\n").into_bytes();
+    body.extend((0..24).map(|v| v as u8));
+    let r = request(server.addr, "POST", "/v1/volumes", &[], &body);
+    assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
+    assert_eq!(r.json()["dims"], json!([4, 3, 2]));
+    // A header naming a separate file is refused: an upload never reads the server's files.
+    let detached = format!("{header}ElementDataFile = /etc/hostname\n");
+    let r = request(server.addr, "POST", "/v1/volumes", &[], detached.as_bytes());
+    assert_eq!(r.status, 400, "{}", String::from_utf8_lossy(&r.body));
+    assert!(r.message().contains(".mha"), "{}", r.message());
+}
+
+#[test]
 fn four_cameras_prepare_the_volume_once() {
     let server = TestServer::start("cache", |_| {});
     let addr = server.addr;

@@ -1,4 +1,4 @@
-//! `/v1/volumes`: uploads (raw with a query, NIfTI and NRRD by their magic bytes) and
+//! `/v1/volumes`: uploads (raw with a query, NIfTI, NRRD and MetaImage by their first bytes) and
 //! synthetic volumes, both content-addressed; lookup and deletion.
 
 use std::io::Write;
@@ -19,11 +19,11 @@ use crate::server::ids::{self, now_ms, VOLUME_ID_PREFIX};
 use crate::server::state::AppState;
 use crate::server::store::{VolumeRecord, VolumeSource};
 use crate::server::views::VolumeView;
-use crate::volume::ingest::{load_path, DType, Endian, RawSpec};
+use crate::volume::ingest::{load_upload, DType, Endian, RawSpec};
 use crate::volume::synthetic::SyntheticSpec;
 use crate::volume::CubicVolume;
 
-/// How a raw body is laid out. NIfTI and NRRD bodies need none of it.
+/// How a raw body is laid out. NIfTI, NRRD and MetaImage bodies need none of it.
 #[derive(Debug, Deserialize, IntoParams)]
 #[serde(deny_unknown_fields)]
 #[into_params(parameter_in = Query)]
@@ -72,7 +72,7 @@ fn raw_spec(q: &UploadQuery) -> Result<Option<RawSpec>, ApiError> {
             return Err(ApiError::bad_request(
                 "invalid_query",
                 "a raw body needs both `dims=X,Y,Z` and `dtype=…` in the query \
-                 (NIfTI and NRRD bodies need no query)",
+                 (NIfTI, NRRD and MetaImage bodies need no query)",
             ))
         }
     };
@@ -113,7 +113,8 @@ fn created(view: VolumeView) -> Response {
 #[utoipa::path(post, path = "/v1/volumes", tag = "volumes", params(UploadQuery),
     request_body(content = Vec<u8>, content_type = "application/octet-stream",
         description = "Raw samples (x fastest, exactly dims × sample size bytes), or a \
-                       NIfTI-1 (.nii, .nii.gz) or NRRD file."),
+                       NIfTI-1 (.nii, .nii.gz), NRRD or MetaImage (.mha: the samples after \
+                       the header, ElementDataFile = LOCAL) file."),
     responses(
         (status = 201, description = "Stored (or already stored).", body = VolumeView),
         (status = 400, description = "Bad query, wrong byte count, unreadable file, too \
@@ -186,7 +187,7 @@ fn store_upload(
     if let Some(existing) = state.store.volume(&id)? {
         return Ok(VolumeView::of(&existing));
     }
-    let volume = load_path(&spooled.path, raw.as_ref()).map_err(ApiError::from_volume)?;
+    let volume = load_upload(&spooled.path, raw.as_ref()).map_err(ApiError::from_volume)?;
     drop(spooled);
     check_samples(volume.len() as u64, state.config.max_volume_samples)?;
     state

@@ -1,10 +1,10 @@
-//! Gzip decompression whose failures can be told apart from a clean end of data: a
-//! truncated or corrupt stream must not read as "the file is too short".
+//! Gzip and zlib decompression whose failures can be told apart from a clean end of data:
+//! a truncated or corrupt stream must not read as "the file is too short".
 
 use std::fmt;
 use std::io::{self, Read};
 
-use flate2::read::MultiGzDecoder;
+use flate2::read::{MultiGzDecoder, ZlibDecoder};
 
 /// The two magic bytes every gzip member starts with.
 pub(crate) const MAGIC: [u8; 2] = [0x1f, 0x8b];
@@ -32,13 +32,30 @@ impl<R: Read> Gunzip<R> {
 
 impl<R: Read> Read for Gunzip<R> {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        self.0.read(buf).map_err(|e| {
-            if e.kind() == io::ErrorKind::Interrupted {
-                e
-            } else {
-                io::Error::new(e.kind(), GzipFault(e.to_string()))
-            }
-        })
+        self.0.read(buf).map_err(tagged)
+    }
+}
+
+/// Decompresses a zlib stream (MetaImage's `CompressedData`), tagging every decoder error.
+pub(crate) struct Inflate<R: Read>(ZlibDecoder<R>);
+
+impl<R: Read> Inflate<R> {
+    pub fn new(reader: R) -> Self {
+        Inflate(ZlibDecoder::new(reader))
+    }
+}
+
+impl<R: Read> Read for Inflate<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        self.0.read(buf).map_err(tagged)
+    }
+}
+
+fn tagged(e: io::Error) -> io::Error {
+    if e.kind() == io::ErrorKind::Interrupted {
+        e
+    } else {
+        io::Error::new(e.kind(), GzipFault(e.to_string()))
     }
 }
 
