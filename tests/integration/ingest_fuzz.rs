@@ -15,7 +15,7 @@ fn spec() -> RawSpec {
 /// Random bytes, sometimes behind a format's magic so the format's parser gets them.
 fn inputs() -> impl Strategy<Value = Vec<u8>> {
     let body = prop::collection::vec(any::<u8>(), 0..600);
-    (prop::sample::select(vec![0u8, 1, 2, 3]), body).prop_map(|(kind, mut body)| {
+    (prop::sample::select(vec![0u8, 1, 2, 3, 4, 5]), body).prop_map(|(kind, mut body)| {
         match kind {
             1 => body
                 .splice(0..0, b"NRRD0004\n".iter().copied())
@@ -25,6 +25,19 @@ fn inputs() -> impl Strategy<Value = Vec<u8>> {
                 body.resize(body.len().max(348), 0);
                 body[344..348].copy_from_slice(b"n+1\0");
             }
+            4 => body
+                .splice(0..0, b"ObjectType = Image\nNDims = 3\n".iter().copied())
+                .for_each(drop),
+            // A whole MetaImage header, so that the zlib decoder gets the random bytes.
+            5 => body
+                .splice(
+                    0..0,
+                    b"NDims = 3\nDimSize = 2 2 2\nElementType = MET_SHORT\n\
+                      CompressedData = True\nElementDataFile = LOCAL\n"
+                        .iter()
+                        .copied(),
+                )
+                .for_each(drop),
             _ => {}
         }
         body
