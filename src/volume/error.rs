@@ -79,7 +79,7 @@ pub enum VolumeError {
         found: String,
         supported: &'static str,
     },
-    #[error("the gzip data is truncated or corrupt: {0}")]
+    #[error("the compressed data (gzip or zlib) is truncated or corrupt: {0}")]
     Gzip(String),
     #[error("the {format} file is {found}: only 3-D volumes are supported")]
     NotThreeD { format: &'static str, found: String },
@@ -95,9 +95,17 @@ pub enum VolumeError {
     /// A file's placement in scanner space that cannot be used.
     #[error("scanner placement: {0}")]
     BadPlacement(String),
+    #[error("MetaImage header line {line}: {message}")]
+    MetaImageHeader { line: usize, message: String },
+    #[error(
+        "the MetaImage header names a separate data file ('{0}'), but an upload is one file: \
+         send a .mha with ElementDataFile = LOCAL"
+    )]
+    MetaImageDetached(String),
     #[error(
         "cannot tell the format of {what}: it is neither NIfTI-1 (.nii, .nii.gz), NRRD \
-         (.nrrd) nor a zip of DICOM slices, so raw data needs dims, dtype, endian and spacing"
+         (.nrrd), MetaImage (.mha, .mhd) nor a zip of DICOM slices, so raw data needs dims, \
+         dtype, endian and spacing"
     )]
     UnknownFormat { what: String },
     #[error("cannot read {path}: {message}")]

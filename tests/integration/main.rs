@@ -8,6 +8,7 @@ mod examples;
 mod ingest_dicom;
 mod ingest_fuzz;
 mod ingest_lattice;
+mod ingest_metaimage;
 mod ingest_nifti;
 mod ingest_nrrd;
 mod ingest_raw;

@@ -193,7 +193,7 @@ fn every_sform_placement_renders_the_same_image_in_scanner_space() {
 }
 
 #[test]
-fn a_qform_and_an_lps_nrrd_place_the_samples_like_the_sform() {
+fn a_qform_an_lps_nrrd_and_a_metaimage_place_the_samples_like_the_sform() {
     // 90° about z as a qform: quaternion (cos 45°, 0, 0, sin 45°), qfac 1.
     let turn = index_to_ras(placements()[2].1);
     let mut nii = Nii::new([N; 3], DType::F32, Endian::Little);
@@ -219,8 +219,23 @@ fn a_qform_and_an_lps_nrrd_place_the_samples_like_the_sform() {
     let nrrd_path = scratch_path("scanner_lps.nrrd");
     std::fs::write(&nrrd_path, nrrd).unwrap();
 
+    // The same as a MetaImage: ITK's LPS, the axes' directions one after the other.
+    let mut mha = format!(
+        "ObjectType = Image\nNDims = 3\nDimSize = {N} {N} {N}\nElementType = MET_FLOAT\n\
+         TransformMatrix = -1 0 0 0 -1 0 0 0 1\nOffset = {} {} {}\nElementDataFile = LOCAL\n",
+        -o[0], -o[1], o[2]
+    )
+    .into_bytes();
+    mha.extend(encode(&samples(&ident), DType::F32, Endian::Little));
+    let mha_path = scratch_path("scanner_lps.mha");
+    std::fs::write(&mha_path, mha).unwrap();
+
     let sform = scanner_view(&nifti_with_sform("scanner_sform_identity", &ident));
-    for (name, path) in [("qform", &qform_path), ("LPS NRRD", &nrrd_path)] {
+    for (name, path) in [
+        ("qform", &qform_path),
+        ("LPS NRRD", &nrrd_path),
+        ("MetaImage", &mha_path),
+    ] {
         let (one, colour) = difference(&sform, &scanner_view(path));
         println!("{name}: {one} pixels, colour {colour:.2}");
         assert!(

@@ -1,5 +1,5 @@
-//! Ingest of real volumes: raw sample files, NIfTI-1 (.nii, .nii.gz), NRRD (.nrrd) and
-//! DICOM series (a directory or a zip of slices) into a `CubicVolume` (f32 samples, x
+//! Ingest of real volumes: raw sample files, NIfTI-1 (.nii, .nii.gz), NRRD (.nrrd),
+//! MetaImage (.mha, .mhd) and DICOM series (a directory or a zip of slices) into a `CubicVolume` (f32 samples, x
 //! fastest), and lattice files (already on BCC/FCC) into a `LatticeVolume`.
 //!
 //! Every format is decoded by the same streaming reader (`sample`), so all share the
@@ -17,6 +17,7 @@ mod archive;
 mod dicom;
 mod gzip;
 mod lattice_raw;
+mod metaimage;
 mod nii;
 mod nrrd;
 mod raw;
@@ -47,6 +48,7 @@ const FILE_BUFFER: usize = 1 << 20;
 enum Sniffed {
     Nifti,
     Nrrd,
+    MetaImage,
     /// Gzip data that does not (visibly) hold a NIfTI-1 file.
     OtherGzip,
     /// A zip: the slices of a DICOM series.
@@ -60,6 +62,9 @@ fn sniff(prefix: &[u8]) -> Sniffed {
     }
     if nii::has_magic(prefix) {
         return Sniffed::Nifti;
+    }
+    if metaimage::has_magic(prefix) {
+        return Sniffed::MetaImage;
     }
     if prefix.starts_with(archive::ZIP_MAGIC) {
         return Sniffed::Zip;
@@ -88,6 +93,9 @@ pub fn parse_bytes(bytes: &[u8], raw: Option<&RawSpec>) -> Result<CubicVolume, V
             nii::read_nifti_from(bytes, "the NIfTI data", MAX_SAMPLES)
         }
         Sniffed::Nrrd => nrrd::read_nrrd_from(bytes, "the NRRD data", MAX_SAMPLES),
+        Sniffed::MetaImage => {
+            metaimage::read_metaimage_from(bytes, "the MetaImage data", None, MAX_SAMPLES)
+        }
         Sniffed::Zip => read_dicom_series(
             archive::zip_members(std::io::Cursor::new(bytes), MAX_SAMPLES)?,
             MAX_SAMPLES,
@@ -121,6 +129,8 @@ pub fn read_stream<R: Read>(
     match kind {
         Sniffed::Nifti | Sniffed::OtherGzip => nii::read_nifti_from(whole, name, max_samples),
         Sniffed::Nrrd => nrrd::read_nrrd_from(whole, name, max_samples),
+        // An upload is one file: a header naming another is refused, never read.
+        Sniffed::MetaImage => metaimage::read_metaimage_from(whole, name, None, max_samples),
         Sniffed::Zip => {
             let bytes = archive::read_capped(whole, max_samples, name)?;
             read_dicom_series(
@@ -148,6 +158,11 @@ pub fn load_path(path: &Path, raw: Option<&RawSpec>) -> Result<CubicVolume, Volu
     if lower.ends_with(".nrrd") || lower.ends_with(".nhdr") {
         let file = BufReader::with_capacity(FILE_BUFFER, open(path)?);
         return nrrd::read_nrrd_from(file, &name, MAX_SAMPLES);
+    }
+    if lower.ends_with(".mha") || lower.ends_with(".mhd") {
+        // A .mhd names its data file relative to itself.
+        let file = BufReader::with_capacity(FILE_BUFFER, open(path)?);
+        return metaimage::read_metaimage_from(file, &name, path.parent(), MAX_SAMPLES);
     }
     read_stream(open(path)?, raw, MAX_SAMPLES, &name)
 }

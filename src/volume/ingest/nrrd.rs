@@ -354,7 +354,7 @@ impl Fields {
             (Some((s, _)), None) => (s, Affine::IDENTITY),
             (None, Some((d, _))) => (
                 scanner::direction_spacing(&d),
-                scanner::nrrd_to_scanner(
+                scanner::index_steps_to_scanner(
                     self.space.unwrap_or(NrrdSpace::Ras),
                     &d,
                     self.origin.unwrap_or([0.0; 3]),

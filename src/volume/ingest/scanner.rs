@@ -105,8 +105,9 @@ pub(crate) fn direction_spacing(directions: &[[f64; 3]; 3]) -> [f64; 3] {
     directions.map(length)
 }
 
-/// NRRD: sample (i, j, k) sits at origin + i·d₁ + j·d₂ + k·d₃ in `space`.
-pub(crate) fn nrrd_to_scanner(
+/// Sample (i, j, k) at origin + i·d₁ + j·d₂ + k·d₃ in `space` (NRRD's space directions,
+/// MetaImage's axes scaled by their spacing).
+pub(crate) fn index_steps_to_scanner(
     space: NrrdSpace,
     directions: &[[f64; 3]; 3],
     origin: [f64; 3],
@@ -117,7 +118,7 @@ pub(crate) fn nrrd_to_scanner(
     placed(
         index_to_ras,
         direction_spacing(directions),
-        "the NRRD space directions",
+        "the axis directions",
     )
 }
 
@@ -155,7 +156,7 @@ mod tests {
     #[test]
     fn an_lps_nrrd_lands_in_ras_with_x_and_y_negated() {
         let dirs = [[0.5, 0.0, 0.0], [0.0, 0.5, 0.0], [0.0, 0.0, 2.0]];
-        let m = nrrd_to_scanner(NrrdSpace::Lps, &dirs, [10.0, 20.0, 30.0]).unwrap();
+        let m = index_steps_to_scanner(NrrdSpace::Lps, &dirs, [10.0, 20.0, 30.0]).unwrap();
         // Sample (2, 4, 1) is at world (1, 2, 2) and at LPS (11, 22, 32).
         assert!(close(m.apply_point([1.0, 2.0, 2.0]), [-11.0, -22.0, 32.0]));
         assert_eq!(direction_spacing(&dirs), [0.5, 0.5, 2.0]);
