@@ -1,19 +1,24 @@
 //! Where a ray first meets the smooth surface: the surface's own intersection query. The
 //! chosen tracer (the paper's line, or the exact cell walk) follows the ray through the
-//! lattice from the first occupied block of the band's bounding box; at each step from a
-//! non-object cell into an object cell, and at each band cell, the local models of the
-//! band cells there (`LocalModel`, quadratics through the coefficients) are solved along
-//! the ray in closed form. A root is accepted only where it lies in the cell whose model
-//! gave it and the model rises into the object there; a class change without such a root
-//! (a ray grazing a cell corner) is no hit, and the trace goes on. So the hit point and
-//! the normal come from the coefficients, and neither the image nor the buffers show the
-//! facets of the Voronoi cells.
+//! lattice from the first occupied block of the band's bounding box. Where the surface has
+//! the samples' reconstruction (the `gradient` estimator), every stretch of the ray at a
+//! band or object cell the trace visits is marched on it (`refine::March`): the first iso
+//! crossing there is the hit and the reconstruction's gradient its normal, so hits keep the
+//! samples' detail and the first crossing is found, not the one the band's models point
+//! at. Without a reconstruction, at each step from a non-object cell into an object cell
+//! and at each band cell, the local models of the band cells there (`LocalModel`,
+//! quadratics through the coefficients) are solved along the ray in closed form; a root is
+//! accepted only where it lies in the cell whose model gave it and the model rises into the
+//! object there. Either way a ray that enters object cells without a hit and goes on into
+//! an interior cell has crossed the surface, and is a hit where it entered: the object is
+//! closed, and no ray passes through it.
 
 use crate::geometry::{at, dot, scale, sub};
 use crate::lattice::{
     clip_ray_to_box_inverse, nearest, CellWalk, DiscreteLine, LatticeError, TracePoint, Tracer,
 };
 
+use super::refine::{Crossing, March};
 use super::{LocalModel, Surface, TraceCell};
 
 /// How far (cube sides) from a visited cell's centre its model's root is looked for: a
@@ -43,6 +48,40 @@ impl Entry {
             slot: cell.slot(),
         }
     }
+}
+
+/// Where the ray entered object cells without a hit: a ray that goes on from there into
+/// an interior cell (object, no face on the surface) has passed the surface, and met it
+/// where it entered. A ray that only grazes band cells is left to the smooth surface,
+/// which decides silhouettes.
+struct Entries(Option<Entry>);
+
+impl Entries {
+    fn new(first: TracePoint, cell: TraceCell) -> Self {
+        Entries(cell.is_object().then(|| Entry::at(first.t, first, cell)))
+    }
+
+    /// The trace's step into `cell` at tp from a cell it entered at prev_t: the entry of
+    /// a ray that has just passed the surface, None otherwise.
+    fn step(&mut self, prev_t: f64, tp: TracePoint, cell: TraceCell) -> Option<Entry> {
+        self.0 = match (cell.is_object(), self.0) {
+            (false, _) => None,
+            (true, None) => Some(Entry::at(prev_t, tp, cell)),
+            (true, Some(e)) if !cell.is_band() => return Some(e),
+            (true, kept) => kept,
+        };
+        None
+    }
+}
+
+/// The ray of one query: origin, unit direction, its interval and where its trace ends.
+#[derive(Debug, Clone, Copy)]
+struct Ray {
+    origin: [f64; 3],
+    dir: [f64; 3],
+    t_min: f64,
+    t_max: f64,
+    t_end: f64,
 }
 
 /// A ray's first hit: distance along the unit direction, world point, outward normal.
@@ -169,15 +208,22 @@ impl<'a> HitFinder<'a> {
             return Ok(not_traced);
         };
         let eye_inside = start <= t0;
+        let ray = Ray {
+            origin,
+            dir,
+            t_min,
+            t_max,
+            t_end: t1,
+        };
         let (hit, steps) = match self.tracer {
             // The trace by reference: moving it by value would copy it once per ray.
             Tracer::Line => {
                 let mut line = DiscreteLine::new(kind, o, d, start, t1)?;
-                self.scan(&mut line, origin, dir, eye_inside)
+                self.scan(&mut line, ray, eye_inside)
             }
             Tracer::Walk => {
                 let mut walk = CellWalk::new(kind, o, d, start, t1)?;
-                self.scan(&mut walk, origin, dir, eye_inside)
+                self.scan(&mut walk, ray, eye_inside)
             }
         };
         Ok(TraceResult {
@@ -188,14 +234,13 @@ impl<'a> HitFinder<'a> {
         })
     }
 
-    /// Follows the trace until it finds the hit or ends; returns the hit and the steps
-    /// taken. The state lives in locals and the first point is handled before the loop, so
-    /// a step that meets no band cell is a flag look-up and two moves.
+    /// Follows the trace until it finds the hit or ends at `t_end`; returns the hit and
+    /// the steps taken. The state lives in locals and the first point is handled before
+    /// the loop, so a step that meets no band cell is a flag look-up and two moves.
     fn scan(
         &self,
         trace: &mut impl Iterator<Item = TracePoint>,
-        origin: [f64; 3],
-        dir: [f64; 3],
+        ray: Ray,
         eye_inside: bool,
     ) -> (Option<SurfaceHit>, u64) {
         let s = self.surface;
@@ -207,11 +252,77 @@ impl<'a> HitFinder<'a> {
             // The eye is inside the object: it sees the inside of the surface at once.
             let hit = SurfaceHit {
                 t: first.t,
-                point: at(origin, dir, first.t),
-                normal: scale(dir, -1.0),
+                point: at(ray.origin, ray.dir, first.t),
+                normal: scale(ray.dir, -1.0),
             };
             return (Some(hit), 0);
         }
+        match s.reconstruction() {
+            Some(r) => match March::new(r, ray.origin, ray.dir, ray.t_min, ray.t_max) {
+                Some(march) => self.scan_reconstruction(trace, first, cell, march, ray),
+                // Outside the box the volume is empty: a ray that misses it meets nothing.
+                None => (None, 0),
+            },
+            None => self.scan_models(trace, first, cell, ray),
+        }
+    }
+
+    /// The scan on the reconstruction: wherever the trace is in a band or object cell,
+    /// the stretch of the ray from the previous trace point to this one is marched for
+    /// the first iso crossing, which is the hit, with the reconstruction's normal.
+    fn scan_reconstruction(
+        &self,
+        trace: &mut impl Iterator<Item = TracePoint>,
+        first: TracePoint,
+        cell: TraceCell,
+        mut march: March<'_>,
+        ray: Ray,
+    ) -> (Option<SurfaceHit>, u64) {
+        let s = self.surface;
+        let near = |c: TraceCell| c.is_band() || c.is_object();
+        let found = |c: Crossing| SurfaceHit {
+            t: c.t,
+            point: at(ray.origin, ray.dir, c.t),
+            normal: c.normal,
+        };
+        let mut entries = Entries::new(first, cell);
+        let (mut prev_t, mut prev_near, mut steps) = (first.t, near(cell), 0);
+        for tp in trace {
+            steps += 1;
+            let cell = s.trace_cell(tp.point);
+            let is_near = near(cell);
+            if prev_near || is_near {
+                if let Some(c) = march.over(prev_t, tp.t) {
+                    return (Some(found(c)), steps);
+                }
+            }
+            // Outside the box the volume is empty: the cells of the samples on its faces
+            // reach past it, and a ray through them there passes nothing.
+            if let Some(e) = entries.step(prev_t, tp, cell).filter(|_| march.holds(tp.t)) {
+                let e = Entry {
+                    t_out: march.clamp(e.t_out),
+                    t_in: march.clamp(e.t_in),
+                    ..e
+                };
+                return (Some(self.unresolved_hit(e, ray.origin, ray.dir)), steps);
+            }
+            prev_t = tp.t;
+            prev_near = is_near;
+        }
+        let last = prev_near.then(|| march.over(prev_t, ray.t_end)).flatten();
+        (last.map(found), steps)
+    }
+
+    /// The scan on the band's local models, for a surface without a reconstruction.
+    fn scan_models(
+        &self,
+        trace: &mut impl Iterator<Item = TracePoint>,
+        first: TracePoint,
+        cell: TraceCell,
+        ray: Ray,
+    ) -> (Option<SurfaceHit>, u64) {
+        let s = self.surface;
+        let (origin, dir) = (ray.origin, ray.dir);
         // Band cells whose model was solved for this ray at the previous step without a
         // root: at the next step the same cell comes back as `prev`, and solving it again
         // would give the same answer.
@@ -222,9 +333,7 @@ impl<'a> HitFinder<'a> {
             }
             unsolved = Some(first.point);
         }
-        // Where the ray entered object cells without a root: a ray that goes on from there
-        // into an interior cell has passed the surface.
-        let mut entry = cell.is_object().then(|| Entry::at(first.t, first, cell));
+        let mut entries = Entries::new(first, cell);
         let (mut prev, mut prev_t, mut prev_cell, mut steps) = (first.point, first.t, cell, 0);
         for tp in trace {
             steps += 1;
@@ -245,17 +354,9 @@ impl<'a> HitFinder<'a> {
             } else {
                 unsolved = None;
             }
-            entry = match (cell.is_object(), entry) {
-                (false, _) => None,
-                (true, None) => Some(Entry::at(prev_t, tp, cell)),
-                // An interior cell (object, no face on the surface): the ray is inside, so
-                // it met the surface where it entered. A ray that only grazes band cells
-                // is left to the smooth surface, which decides silhouettes.
-                (true, Some(e)) if !cell.is_band() => {
-                    return (Some(self.unresolved_hit(e, origin, dir)), steps);
-                }
-                (true, kept) => kept,
-            };
+            if let Some(e) = entries.step(prev_t, tp, cell) {
+                return (Some(self.unresolved_hit(e, origin, dir)), steps);
+            }
             prev = tp.point;
             prev_t = tp.t;
             prev_cell = cell;
@@ -294,28 +395,10 @@ impl<'a> HitFinder<'a> {
             };
             // The normal only for the root kept: most first roots lie in another cell.
             if let Some(hit) = root.and_then(|r| r.hit(origin, dir)) {
-                return Some(self.refined(hit, origin, dir));
+                return Some(hit);
             }
         }
         None
-    }
-
-    /// A model's hit moved to the reconstruction's own crossing near it, with the
-    /// reconstruction's normal; the model's hit where the surface has no reconstruction or
-    /// the crossing is not within reach.
-    fn refined(&self, hit: SurfaceHit, origin: [f64; 3], dir: [f64; 3]) -> SurfaceHit {
-        match self
-            .surface
-            .reconstruction()
-            .and_then(|r| r.crossing_near(origin, dir, hit.t))
-        {
-            Some(c) => SurfaceHit {
-                t: c.t,
-                point: at(origin, dir, c.t),
-                normal: c.normal,
-            },
-            None => hit,
-        }
     }
 
     /// The hit of a ray that entered the object at `e` without a model root there: the

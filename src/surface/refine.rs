@@ -1,15 +1,16 @@
-//! The continuous reconstruction of the samples, which a surface's hits are refined on: the
-//! band's int8 coefficients and local models find where a ray meets the surface to within
-//! a fraction of a cell, and the reconstruction's own iso crossing and gradient there keep
-//! the detail that models fitted over two cube sides smooth away.
+//! The continuous reconstruction of the samples, on which a surface's hits are found: the
+//! band cells a ray's trace visits say where the surface can be, and a march of the
+//! reconstruction over those stretches of the ray finds its first iso crossing (bracketed
+//! on a grid of a quarter cube side, then Newton steps kept in the bracket), with the
+//! reconstruction's gradient as the normal. So hits and normals keep the detail of the
+//! samples, which models fitted over two cube sides smooth away.
 
 use std::sync::Arc;
 
 use crate::geometry::{at, dot, length, scale};
+use crate::lattice::clip_ray_to_box;
 use crate::volume::ScalarField;
 
-/// Newton steps at most per refinement; each costs one evaluation of the field.
-const MAX_STEPS: usize = 8;
 /// A refinement has converged when a step moves the point less than this many cube sides.
 const CONVERGED: f64 = 1e-5;
 /// Below this gradient magnitude (per world unit) the field is flat: no normal from it.
@@ -22,16 +23,15 @@ pub struct Reconstruction {
     field: Arc<dyn ScalarField>,
     iso: f64,
     world_max: [f64; 3],
-    /// How far (world units) a refined crossing may lie from the band's estimate: one cube
-    /// side, so a refinement never jumps to another sheet of the surface.
-    reach: f64,
+    /// The lattice's cube side (world units), the scale of the march and its tolerances.
+    cube_side: f64,
 }
 
 impl std::fmt::Debug for Reconstruction {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Reconstruction")
             .field("iso", &self.iso)
-            .field("reach", &self.reach)
+            .field("cube_side", &self.cube_side)
             .finish_non_exhaustive()
     }
 }
@@ -49,7 +49,7 @@ impl Reconstruction {
             field,
             iso,
             world_max,
-            reach: cube_side,
+            cube_side,
         }
     }
 
@@ -70,40 +70,6 @@ impl Reconstruction {
         }
         let (_, g) = self.field.value_gradient(x);
         outward(g)
-    }
-
-    /// The iso crossing of origin + t·dir (dir unit) where the ray enters the object, found
-    /// by Newton steps from `t0` (the band's estimate) and kept within `reach` of it and
-    /// inside the box; None when the steps leave that interval or do not converge.
-    pub fn crossing_near(&self, origin: [f64; 3], dir: [f64; 3], t0: f64) -> Option<Crossing> {
-        let (lo, hi) = (t0 - self.reach, t0 + self.reach);
-        let mut t = t0;
-        for _ in 0..MAX_STEPS {
-            let x = at(origin, dir, t);
-            let (v, g) = self.field.value_gradient(x);
-            let slope = dot(g, dir);
-            // Entering the object, the value rises along the ray.
-            if slope.is_nan() || slope <= FLAT || !v.is_finite() {
-                return None;
-            }
-            let step = (v - self.iso) / slope;
-            t -= step;
-            if !(lo..=hi).contains(&t) {
-                return None;
-            }
-            // Converged: the last step moved the point by under 1e-5 cube sides, so the
-            // gradient just evaluated is the crossing's, with no evaluation more.
-            if step.abs() <= CONVERGED * self.reach {
-                if !self.inside_box(at(origin, dir, t)) {
-                    return None;
-                }
-                return Some(Crossing {
-                    t,
-                    normal: outward(g)?,
-                });
-            }
-        }
-        None
     }
 
     /// The best point of a crossing that the band's models did not resolve: the ray enters
@@ -127,7 +93,7 @@ impl Reconstruction {
                 } else {
                     b = m;
                 }
-                if b - a <= CONVERGED * self.reach {
+                if b - a <= CONVERGED * self.cube_side {
                     break;
                 }
             }
@@ -142,6 +108,176 @@ impl Reconstruction {
             .unwrap_or(scale(dir, -1.0));
         Crossing { t, normal }
     }
+}
+
+/// March step in cube sides: a crossing pair closer than this along a ray (a grazing
+/// touch of the surface) can be stepped over, and each step costs one evaluation.
+const MARCH_STEP: f64 = 0.25;
+/// Newton or bisection steps at most to pin a bracketed crossing down.
+const MAX_REFINE: usize = 40;
+
+/// One ray's march over the reconstruction, segment by segment of the ray: the value
+/// minus iso on a grid of `step` along the ray, inside the box, with the last point
+/// evaluated (below iso) carried from one segment to the next, so that a segment costs
+/// its length / step evaluations and a crossing in a stretch that was not marched is
+/// still bracketed when the march resumes.
+pub struct March<'r> {
+    reconstruction: &'r Reconstruction,
+    origin: [f64; 3],
+    dir: [f64; 3],
+    /// The ray's span inside the box (and the query's interval).
+    span: (f64, f64),
+    step: f64,
+    /// Whether the ray starts inside the box (the eye is in the volume).
+    starts_inside: bool,
+    /// The last point marched and its value − iso (negative: outside the object).
+    last: Option<(f64, f64)>,
+}
+
+impl<'r> March<'r> {
+    /// The march of origin + t·dir (dir unit), t in [t_min, t_max]; None when the ray
+    /// misses the box there.
+    pub fn new(
+        reconstruction: &'r Reconstruction,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        t_min: f64,
+        t_max: f64,
+    ) -> Option<Self> {
+        let (t0, t1) = clip_ray_to_box(origin, dir, [0.0; 3], reconstruction.world_max, t_min)?;
+        let t1 = t1.min(t_max);
+        (t0 <= t1).then(|| March {
+            reconstruction,
+            origin,
+            dir,
+            span: (t0, t1),
+            step: MARCH_STEP * reconstruction.cube_side,
+            starts_inside: t0 <= t_min && reconstruction.inside_box(at(origin, dir, t_min)),
+            last: None,
+        })
+    }
+
+    /// Whether the ray at t is inside the box (and the query's interval).
+    pub fn holds(&self, t: f64) -> bool {
+        (self.span.0..=self.span.1).contains(&t)
+    }
+
+    /// t moved into the box's span.
+    pub fn clamp(&self, t: f64) -> f64 {
+        t.clamp(self.span.0, self.span.1)
+    }
+
+    fn excess(&self, t: f64) -> f64 {
+        let r = self.reconstruction;
+        r.field.value(at(self.origin, self.dir, t)) - r.iso
+    }
+
+    /// The first crossing of the ray into the object with t in [from, to], marched from
+    /// the last point evaluated when that is at most a step before `from` (else from
+    /// `from`, bracketing any crossing since the last point); None when the value stays
+    /// below iso there.
+    pub fn over(&mut self, from: f64, to: f64) -> Option<Crossing> {
+        let (b0, b1) = self.span;
+        let (from, to) = (from.max(b0), to.min(b1));
+        if from.is_nan() || to.is_nan() || from > to {
+            return None;
+        }
+        let (mut t, mut g) = match self.last {
+            Some((t, g)) if t >= from - self.step => (t, g),
+            last => {
+                let g = self.excess(from);
+                if g >= 0.0 {
+                    return Some(match last {
+                        Some((lt, lg)) => self.refine(lt, lg, from, g),
+                        None => self.start_inside(from),
+                    });
+                }
+                (from, g)
+            }
+        };
+        // At most (to − from) / step + 1 steps.
+        let steps = ((to - t) / self.step).floor().max(0.0) as usize;
+        for _ in 0..steps {
+            let next = t + self.step;
+            let gn = self.excess(next);
+            if gn >= 0.0 {
+                return Some(self.refine(t, g, next, gn));
+            }
+            (t, g) = (next, gn);
+        }
+        self.last = Some((t, g));
+        None
+    }
+
+    /// The crossing where the march starts already inside the object at t: the box face
+    /// the ray entered through, the inside of the surface facing an eye within the
+    /// object, or else t itself with the reconstruction's normal.
+    fn start_inside(&self, t: f64) -> Crossing {
+        let r = self.reconstruction;
+        let x = at(self.origin, self.dir, t);
+        let facing = scale(self.dir, -1.0);
+        let normal = if t <= self.span.0 && self.starts_inside {
+            facing
+        } else if t <= self.span.0 {
+            box_face_normal(x, r.world_max)
+        } else {
+            r.normal_at(x)
+                .filter(|n| dot(*n, self.dir) < 0.0)
+                .unwrap_or(facing)
+        };
+        Crossing { t, normal }
+    }
+
+    /// The crossing bracketed by a (value − iso = ga < 0) and b (gb ≥ 0): Newton steps
+    /// kept inside the bracket, bisection where a step would leave it.
+    fn refine(&self, a: f64, ga: f64, b: f64, gb: f64) -> Crossing {
+        let r = self.reconstruction;
+        let (mut lo, mut hi) = (a, b);
+        let mut t = a + (b - a) * (ga / (ga - gb));
+        if !(lo..=hi).contains(&t) {
+            t = 0.5 * (lo + hi);
+        }
+        let mut grad = [0.0; 3];
+        for _ in 0..MAX_REFINE {
+            let (v, g) = r.field.value_gradient(at(self.origin, self.dir, t));
+            grad = g;
+            let e = v - r.iso;
+            if e < 0.0 {
+                lo = t;
+            } else {
+                hi = t;
+            }
+            let newton = t - e / dot(g, self.dir);
+            let next = if newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+            let done =
+                (next - t).abs() <= CONVERGED * r.cube_side || hi - lo <= CONVERGED * r.cube_side;
+            t = next;
+            if done {
+                break;
+            }
+        }
+        Crossing {
+            t,
+            normal: outward(grad).unwrap_or(scale(self.dir, -1.0)),
+        }
+    }
+}
+
+/// The outward normal of the box face nearest to x (a point on the box's surface).
+fn box_face_normal(x: [f64; 3], world_max: [f64; 3]) -> [f64; 3] {
+    let gap = |a: usize| x[a].abs().min((world_max[a] - x[a]).abs());
+    let axis = (1..3).fold(0, |best, a| if gap(a) < gap(best) { a } else { best });
+    let mut n = [0.0; 3];
+    n[axis] = if x[axis].abs() <= (world_max[axis] - x[axis]).abs() {
+        -1.0
+    } else {
+        1.0
+    };
+    n
 }
 
 fn outward(g: [f64; 3]) -> Option<[f64; 3]> {
@@ -168,26 +304,44 @@ mod tests {
         Reconstruction::new(Arc::new(Ramp), 0.5, [20.0; 3], 1.0)
     }
 
+    fn march(origin: [f64; 3], dir: [f64; 3]) -> (Reconstruction, [f64; 3], [f64; 3]) {
+        (ramp(), origin, dir)
+    }
+
     #[test]
-    fn a_crossing_near_the_estimate_is_found_exactly() {
-        let dir = [0.6, 0.8, 0.0];
-        let c = ramp()
-            .crossing_near([0.0, 0.0, 5.0], dir, 10.0 / 0.6 + 0.7)
-            .expect("a crossing within one cube side");
-        assert!((c.t - 10.0 / 0.6).abs() < 1e-9, "{}", c.t);
+    fn a_march_finds_the_first_crossing_exactly() {
+        let (r, o, d) = march([0.0, 5.0, 5.0], [0.6, 0.8, 0.0]);
+        let mut m = March::new(&r, o, d, 0.0, f64::INFINITY).expect("the ray meets the box");
+        // Below iso on the first stretch; the crossing at x = 10 (t = 16.67) on the next.
+        assert!(m.over(1.0, 9.0).is_none());
+        let c = m.over(9.0, 20.0).expect("the crossing");
+        assert!((c.t - 10.0 / 0.6).abs() < 1e-5, "{}", c.t);
         assert_eq!(c.normal, [-1.0, 0.0, 0.0]);
     }
 
     #[test]
-    fn a_crossing_out_of_reach_or_leaving_the_object_is_none() {
+    fn a_crossing_in_a_stretch_not_marched_is_still_bracketed() {
+        let (r, o, d) = march([0.0, 5.0, 5.0], [1.0, 0.0, 0.0]);
+        let mut m = March::new(&r, o, d, 0.0, f64::INFINITY).unwrap();
+        assert!(m.over(2.0, 4.0).is_none());
+        // [4, 12] is not marched: the crossing at 10 lies in it.
+        let c = m.over(12.0, 14.0).expect("the bracketed crossing");
+        assert!((c.t - 10.0).abs() < 1e-5, "{}", c.t);
+    }
+
+    #[test]
+    fn a_march_starting_inside_hits_the_box_face_or_the_eye() {
         let r = ramp();
-        assert!(r
-            .crossing_near([0.0, 5.0, 5.0], [1.0, 0.0, 0.0], 12.5)
-            .is_none());
-        // Along −x the value falls: the ray leaves the object there.
-        assert!(r
-            .crossing_near([20.0, 5.0, 5.0], [-1.0, 0.0, 0.0], 10.0)
-            .is_none());
+        // From x > 20 towards −x: the box face x = 20 is inside the object (value 1.5).
+        let mut m = March::new(&r, [25.0, 5.0, 5.0], [-1.0, 0.0, 0.0], 0.0, 1e9).unwrap();
+        let c = m.over(0.0, 6.0).expect("the face");
+        assert_eq!((c.t, c.normal), (5.0, [1.0, 0.0, 0.0]));
+        // An eye inside the object sees the inside of the surface at once.
+        let mut m = March::new(&r, [15.0, 5.0, 5.0], [0.0, 1.0, 0.0], 0.0, 1e9).unwrap();
+        let c = m.over(0.0, 3.0).expect("the eye's point");
+        assert_eq!((c.t, c.normal), (0.0, [0.0, -1.0, 0.0]));
+        // A ray that misses the box has no march.
+        assert!(March::new(&r, [0.0, 30.0, 5.0], [1.0, 0.0, 0.0], 0.0, 1e9).is_none());
     }
 
     #[test]

@@ -152,9 +152,9 @@ fn torus_and_marschner_lobb_figures() {
         }));
         let e = torus.stats.errors.unwrap();
         println!("torus {kind}: {e:?}");
-        // The silhouette bounds are 7 (CC) and 2 (BCC) of the ~2,390 pixels.
+        // The silhouette bounds are 6 (CC) and 7 (BCC) of the ~2,390 pixels.
         let bounds = Bounds {
-            silhouette: if kind == "cc" { 0.0012 } else { 0.003 },
+            silhouette: if kind == "cc" { 0.0025 } else { 0.003 },
             normal_mean: if kind == "cc" { 1.5 } else { 0.7 },
             normal_p95: if kind == "cc" { 3.2 } else { 1.3 },
             depth_p95: if kind == "cc" { 0.07 } else { 0.025 },
@@ -169,20 +169,20 @@ fn torus_and_marschner_lobb_figures() {
         }));
         let e = ml.stats.errors.unwrap();
         println!("marschner-lobb 41³ {kind}: {e:?}");
-        // The signal lies just below the samples' Nyquist rate, so its errors are large and
-        // their bounds only about 1.5–2× the figures.
+        // The signal lies just below the samples' Nyquist rate: its errors are those of
+        // the samples' reconstruction, BCC's about half of CC's.
         let bounds = match kind {
             "cc" => Bounds {
-                silhouette: 0.15,
-                normal_mean: 30.0,
-                normal_p95: 120.0,
-                depth_p95: 10.0,
+                silhouette: 0.04,
+                normal_mean: 15.0,
+                normal_p95: 70.0,
+                depth_p95: 6.0,
             },
             _ => Bounds {
-                silhouette: 0.2,
-                normal_mean: 38.0,
-                normal_p95: 140.0,
-                depth_p95: 13.0,
+                silhouette: 0.03,
+                normal_mean: 9.0,
+                normal_p95: 45.0,
+                depth_p95: 0.8,
             },
         };
         assert_within(&format!("marschner-lobb {kind}"), &e, &bounds);
