@@ -19,6 +19,7 @@ mod render_features;
 mod render_footprint;
 mod render_outputs;
 mod render_properties;
+mod render_reference;
 mod resample_lattice;
 mod resample_spline;
 mod scene_parse;

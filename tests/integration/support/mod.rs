@@ -2,4 +2,5 @@
 
 pub mod ingest;
 pub mod lattice;
+pub mod reference_caster;
 pub mod server;

@@ -1,0 +1,92 @@
+//! The renderer against a reference ray caster on the same samples (`support::reference_caster`:
+//! march and bisect the samples' cubic B-spline, normals from its gradient), both compared
+//! with the analytic truth by the product's own `errors`.
+
+use std::sync::Arc;
+
+use latticeray::job::truth::{frame_errors, FrameErrors};
+use latticeray::job::{run, Scene, VolumeInput};
+use latticeray::render::{Camera, CameraSpec, Frame};
+use latticeray::volume::bspline::BSpline;
+use latticeray::volume::synthetic::{sample_on_cubic, SyntheticSpec};
+use serde_json::json;
+
+use crate::support::reference_caster;
+
+const ML41: &str = r#"{"kind": "marschner_lobb", "size": [41, 41, 41]}"#;
+
+fn camera_spec() -> CameraSpec {
+    serde_json::from_value(json!({"eye": [100, -60, 80], "target": [20, 20, 20]})).unwrap()
+}
+
+/// latticeray's frame of the raw samples `input` on `kind` at `density`.
+fn latticeray_frame(input: &VolumeInput, kind: &str, density: f64, size: u32) -> Frame {
+    let scene = json!({
+        "volume": {"synthetic": serde_json::from_str::<serde_json::Value>(ML41).unwrap()},
+        "lattice": {"kind": kind, "density": density},
+        "camera": camera_spec(),
+        "image": {"width": size, "height": size},
+        "outputs": ["color", "depth", "normal"]
+    });
+    let scene = Scene::from_json(&scene.to_string()).unwrap();
+    run(&scene, input, &|_| true).unwrap().frame
+}
+
+/// Marschner–Lobb 41³ as raw f32 samples on CC: latticeray on CC ρ1, BCC ρ2 and FCC ρ2
+/// keeps the detail the reference caster finds in the same samples.
+#[test]
+fn marschner_lobb_raw_samples_keep_the_reference_casters_detail() {
+    let size = 128;
+    let spec = SyntheticSpec::from_json(ML41).unwrap();
+    let field = spec.field();
+    let iso = spec.iso();
+    let samples = sample_on_cubic(&spec);
+    let camera = Camera::new(&camera_spec(), size, size).unwrap();
+    let spline = BSpline::interpolate(&samples).unwrap();
+    let reference = reference_caster::cast(&spline, iso, spec.world_max(), &camera);
+    let ref_e = frame_errors(&reference, &camera, field.as_ref(), iso).unwrap();
+    println!("reference caster, CC samples {size}²: {ref_e:?}");
+    let input = VolumeInput::Cubic(Arc::new(samples));
+    for (kind, density) in [("cc", 1.0), ("bcc", 2.0), ("fcc", 2.0)] {
+        let frame = latticeray_frame(&input, kind, density, size);
+        let e: FrameErrors = frame_errors(&frame, &camera, field.as_ref(), iso).unwrap();
+        println!(
+            "latticeray {kind} ρ{density} {size}²: {e:?}; normal ratio {:.3}, silhouette +{:.2} points",
+            e.normal_mean_deg / ref_e.normal_mean_deg,
+            100.0 * (e.silhouette_mismatch - ref_e.silhouette_mismatch)
+        );
+        // The issue's goal: at most 1.1× the reference's mean normal error and 1 point
+        // more silhouette mismatch.
+        assert!(e.compared_pixels > 5000, "{kind}: {e:?}");
+        assert!(
+            e.normal_mean_deg <= 1.1 * ref_e.normal_mean_deg,
+            "{kind}: {e:?} against {ref_e:?}"
+        );
+        assert!(
+            e.silhouette_mismatch <= ref_e.silhouette_mismatch + 0.01,
+            "{kind}: {e:?} against {ref_e:?}"
+        );
+    }
+}
+
+/// The reference caster itself against the truth, on a sphere its spline reconstructs
+/// well: what it measures elsewhere is the samples' reconstruction, not the caster.
+#[test]
+fn the_reference_caster_finds_the_sphere() {
+    let spec =
+        SyntheticSpec::from_json(r#"{"kind": "sphere", "size": [64, 64, 64], "radius": 20}"#)
+            .unwrap();
+    let spline = BSpline::interpolate(&sample_on_cubic(&spec)).unwrap();
+    let spec_camera: CameraSpec =
+        serde_json::from_value(json!({"eye": [120, -80, 90], "target": [31.5, 31.5, 31.5]}))
+            .unwrap();
+    let camera = Camera::new(&spec_camera, 64, 64).unwrap();
+    let frame = reference_caster::cast(&spline, spec.iso(), spec.world_max(), &camera);
+    let e = frame_errors(&frame, &camera, spec.field().as_ref(), spec.iso()).unwrap();
+    println!("reference caster, sphere r20 64³ CC samples 64²: {e:?}");
+    assert!(e.compared_pixels > 700, "{e:?}");
+    assert!(
+        e.silhouette_mismatch <= 0.003 && e.normal_mean_deg <= 2.0 && e.depth_p95 <= 0.1,
+        "{e:?}"
+    );
+}
