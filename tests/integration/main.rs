@@ -20,6 +20,7 @@ mod render_footprint;
 mod render_outputs;
 mod render_properties;
 mod render_reference;
+mod render_watertight;
 mod resample_lattice;
 mod resample_spline;
 mod scene_parse;
