@@ -22,6 +22,11 @@ struct PassThrough {
     pinholes: usize,
     /// Of those, the render hits more than the tolerance behind the truth.
     see_through: usize,
+    /// Pinholes and see-through pixels whose truth lies within a voxel of the volume box's
+    /// faces, counted apart: the box closes the object there, and the samples'
+    /// reconstruction, bounded by its own condition at the faces, need not reach the iso
+    /// where the field does (the reference caster misses the same rays).
+    at_box_faces: usize,
     /// Pixels whose render depth is more than the tolerance behind all 8 neighbours', which
     /// all hit; and the same count on the truth's depth image.
     speckles: usize,
@@ -71,7 +76,13 @@ const NEIGHBOURS: [(i64, i64); 8] = [
     (1, 1),
 ];
 
-fn pass_through(frame: &Frame, truth: &[f64], tol: f64) -> PassThrough {
+fn pass_through(
+    frame: &Frame,
+    camera: &Camera,
+    world_max: [f64; 3],
+    truth: &[f64],
+    tol: f64,
+) -> PassThrough {
     let (w, h) = (frame.width as usize, frame.height as usize);
     let depth: Vec<f64> = frame
         .depth
@@ -98,9 +109,15 @@ fn pass_through(frame: &Frame, truth: &[f64], tol: f64) -> PassThrough {
                 continue;
             }
             p.checked += 1;
-            if depth[k].is_infinite() {
+            let x = camera.pixel_ray(i as u32, j as u32).at(t);
+            let at_face = (0..3).any(|a| x[a] < 1.0 || x[a] > world_max[a] - 1.0);
+            let missed = depth[k].is_infinite();
+            let behind = !missed && depth[k] > t + tol;
+            if (missed || behind) && at_face {
+                p.at_box_faces += 1;
+            } else if missed {
                 p.pinholes += 1;
-            } else if depth[k] > t + tol {
+            } else if behind {
                 p.see_through += 1;
             }
         }
@@ -136,7 +153,9 @@ fn marschner_lobb_128(size: u32) {
     )
     .unwrap();
     let truth = truth_depths(&camera, spec.field().as_ref(), spec.iso());
+    let world_max = spec.world_max();
     let input = VolumeInput::Synthetic(spec);
+    let mut counts = Vec::new();
     for kind in ["cc", "bcc", "fcc"] {
         let frame = render(
             &json!({
@@ -148,9 +167,13 @@ fn marschner_lobb_128(size: u32) {
             }),
             &input,
         );
-        let p = pass_through(&frame, &truth, 1.0);
-        // At least 4 % of the pixels lie on continuous stretches of the truth.
-        let checked = (size * size) as usize / 25;
+        let p = pass_through(&frame, &camera, world_max, &truth, 1.0);
+        println!("marschner-lobb 128³ {kind} {size}²: {p:?}");
+        counts.push((kind, p));
+    }
+    // At least 4 % of the pixels lie on continuous stretches of the truth.
+    let checked = (size * size) as usize / 25;
+    for (kind, p) in counts {
         assert_watertight(&format!("marschner-lobb 128³ {kind} {size}²"), &p, checked);
     }
 }
@@ -227,7 +250,7 @@ fn no_ray_passes_through_a_mask_or_noisy_samples() {
             );
             // The samples' surface lies within a voxel of the truth (the mask's steps,
             // the noise): see-through is more than two behind it.
-            let p = pass_through(&frame, &truth, 2.0);
+            let p = pass_through(&frame, &camera, spec.world_max(), &truth, 2.0);
             assert_watertight(&format!("{what} {kind} {size}²"), &p, 1000);
         }
     }
