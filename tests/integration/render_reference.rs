@@ -90,3 +90,43 @@ fn the_reference_caster_finds_the_sphere() {
         "{e:?}"
     );
 }
+
+/// Marschner–Lobb 41³ sampled on each lattice at ρ1: latticeray against the reference
+/// caster on the same lattice samples' coset-sum spline (the lattice-native peer).
+#[test]
+fn marschner_lobb_lattice_samples_match_the_coset_sum_peer() {
+    use latticeray::lattice::LatticeKind;
+    use latticeray::volume::reconstruction::LatticeSpline;
+    use latticeray::volume::synthetic::sample_on_lattice;
+    let size = 96;
+    let spec = SyntheticSpec::from_json(ML41).unwrap();
+    let (field, iso) = (spec.field(), spec.iso());
+    let camera = Camera::new(&camera_spec(), size, size).unwrap();
+    let input = VolumeInput::Synthetic(spec);
+    for (kind, name) in [
+        (LatticeKind::Cc, "cc"),
+        (LatticeKind::Bcc, "bcc"),
+        (LatticeKind::Fcc, "fcc"),
+    ] {
+        let samples = sample_on_lattice(&spec, kind, 1.0).unwrap();
+        let peer = LatticeSpline::interpolate(&samples).unwrap();
+        let reference = reference_caster::cast(&peer, iso, spec.world_max(), &camera);
+        let ref_e = frame_errors(&reference, &camera, field.as_ref(), iso).unwrap();
+        let frame = latticeray_frame(&input, name, 1.0, size);
+        let e = frame_errors(&frame, &camera, field.as_ref(), iso).unwrap();
+        println!(
+            "{name} ρ1 {size}²: peer {:.2}°, {:.2} %; latticeray {:.2}°, {:.2} %; ratio {:.3}",
+            ref_e.normal_mean_deg,
+            100.0 * ref_e.silhouette_mismatch,
+            e.normal_mean_deg,
+            100.0 * e.silhouette_mismatch,
+            e.normal_mean_deg / ref_e.normal_mean_deg
+        );
+        // Issue 16 item 4: within 1.25× of the peer on the same samples.
+        assert!(e.compared_pixels > 3000, "{name}: {e:?}");
+        assert!(
+            e.normal_mean_deg <= 1.25 * ref_e.normal_mean_deg,
+            "{name}: {e:?} against {ref_e:?}"
+        );
+    }
+}
