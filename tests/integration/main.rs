@@ -21,6 +21,8 @@ mod render_features;
 mod render_footprint;
 mod render_outputs;
 mod render_properties;
+mod render_reference;
+mod render_watertight;
 mod resample_lattice;
 mod resample_spline;
 mod scanner_space;

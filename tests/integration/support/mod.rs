@@ -3,4 +3,5 @@
 pub mod ingest;
 pub mod lattice;
 pub mod nifti;
+pub mod reference_caster;
 pub mod server;
