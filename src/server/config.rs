@@ -1,5 +1,6 @@
-//! The service's settings: command-line flags (`latticeray serve --help`), with the
-//! bearer token from the environment so it never shows in a process list.
+//! The service's settings: command-line flags (`latticeray serve --help`), each also an
+//! environment variable (`--queue-capacity` is `LATTICERAY_QUEUE_CAPACITY`), with the
+//! bearer token from the environment only so it never shows in a process list.
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -18,57 +19,72 @@ pub const TOKEN_ENV: &str = "LATTICERAY_TOKEN";
 #[derive(Debug, Clone, Args)]
 pub struct ServeArgs {
     /// Address to listen on.
-    #[arg(long, default_value = "127.0.0.1:8080")]
+    #[arg(long, env = "LATTICERAY_ADDR", default_value = "127.0.0.1:8080")]
     pub addr: SocketAddr,
     /// Directory of the durable store (volumes, jobs, results); created if missing.
-    #[arg(long, default_value = "latticeray-data")]
+    #[arg(long, env = "LATTICERAY_DATA", default_value = "latticeray-data")]
     pub data: PathBuf,
     /// Largest upload body, in MiB.
-    #[arg(long, default_value_t = 1024)]
+    #[arg(long, env = "LATTICERAY_MAX_BODY_MIB", default_value_t = 1024)]
     pub max_body_mib: u64,
     /// Largest JSON body (scenes, synthetic descriptions), in KiB.
-    #[arg(long, default_value_t = 1024)]
+    #[arg(long, env = "LATTICERAY_MAX_JSON_KIB", default_value_t = 1024)]
     pub max_json_kib: u64,
     /// Jobs waiting at most; past it POST /v1/jobs answers 503 with Retry-After.
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, env = "LATTICERAY_QUEUE_CAPACITY", default_value_t = 256)]
     pub queue_capacity: usize,
     /// Jobs rendering at the same time (they share one rayon pool sized to the machine).
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, env = "LATTICERAY_CONCURRENT_JOBS", default_value_t = 2)]
     pub concurrent_jobs: usize,
     /// A job running longer fails, in seconds.
-    #[arg(long, default_value_t = 600)]
+    #[arg(long, env = "LATTICERAY_JOB_TIME_LIMIT_S", default_value_t = 600)]
     pub job_time_limit_s: u64,
     /// Memory for cached lattice volumes and surfaces, in MiB.
-    #[arg(long, default_value_t = 1024)]
+    #[arg(long, env = "LATTICERAY_CACHE_MIB", default_value_t = 1024)]
     pub cache_mib: u64,
     /// Largest image, in pixels (width × height).
-    #[arg(long, default_value_t = 4096 * 4096)]
+    #[arg(long, env = "LATTICERAY_MAX_IMAGE_PIXELS", default_value_t = 4096 * 4096)]
     pub max_image_pixels: u64,
     /// Largest volume, in samples; an upload's header is checked against it before its
     /// samples are decoded.
-    #[arg(long, default_value_t = 1 << 28)]
+    #[arg(long, env = "LATTICERAY_MAX_VOLUME_SAMPLES", default_value_t = 1 << 28)]
     pub max_volume_samples: u64,
     /// Seconds a request head may take from its first byte; a slower one gets 408.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, env = "LATTICERAY_HEADER_TIMEOUT_S", default_value_t = 10)]
     pub header_timeout_s: u64,
     /// Seconds a connection may wait for its next request before it is closed.
-    #[arg(long, default_value_t = 60)]
+    #[arg(long, env = "LATTICERAY_IDLE_TIMEOUT_S", default_value_t = 60)]
     pub idle_timeout_s: u64,
     /// Seconds a request body may pause; past it, or below --body-min-rate-kib on average
     /// once that long has passed, the request gets 408.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, env = "LATTICERAY_BODY_TIMEOUT_S", default_value_t = 30)]
     pub body_timeout_s: u64,
     /// Least average rate of a request body, in KiB/s (see --body-timeout-s).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, env = "LATTICERAY_BODY_MIN_RATE_KIB", default_value_t = 1)]
     pub body_min_rate_kib: u64,
     /// Connections open at once; past it the oldest one not in a request is closed to
     /// make room (keep it below `ulimit -n`).
-    #[arg(long, default_value_t = 512)]
+    #[arg(long, env = "LATTICERAY_MAX_CONNECTIONS", default_value_t = 512)]
     pub max_connections: usize,
     /// Uploads decoded at the same time (each holds up to its decoded size in memory);
     /// more wait their turn.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, env = "LATTICERAY_CONCURRENT_DECODES", default_value_t = 2)]
     pub concurrent_decodes: usize,
+    /// Origins a browser page may call the API from (CORS), comma-separated, e.g.
+    /// `https://viewer.example.org`; none by default, and `*` allows any.
+    #[arg(long, env = "LATTICERAY_CORS_ORIGINS", value_delimiter = ',')]
+    pub cors_origins: Vec<String>,
+    /// Log lines as text or as one JSON object each (with the request id of the request
+    /// they belong to).
+    #[arg(long, env = "LATTICERAY_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
+    pub log_format: LogFormat,
+}
+
+/// How `serve` writes its log.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LogFormat {
+    Text,
+    Json,
 }
 
 /// Everything the service runs with.
@@ -89,6 +105,8 @@ pub struct Config {
     pub body_pace: BodyPace,
     /// The bearer token every endpoint but /healthz asks for, when set.
     pub token: Option<String>,
+    /// Origins allowed to call the API from a browser (CORS): empty for none, `*` for any.
+    pub cors_origins: Vec<String>,
 }
 
 const MIB: u64 = 1 << 20;
@@ -119,6 +137,7 @@ impl Config {
                 min_rate: args.body_min_rate_kib.saturating_mul(1024),
             },
             token,
+            cors_origins: args.cors_origins.clone(),
         }
     }
 
@@ -141,6 +160,8 @@ impl Config {
             body_timeout_s: 30,
             body_min_rate_kib: 1,
             max_connections: 512,
+            cors_origins: Vec::new(),
+            log_format: LogFormat::Text,
         };
         let mut config = Config::from_args(&args);
         config.token = None;

@@ -37,7 +37,7 @@ use std::sync::{Arc, Mutex};
 
 use tokio::sync::oneshot;
 
-pub use config::{Config, ServeArgs, TOKEN_ENV};
+pub use config::{Config, LogFormat, ServeArgs, TOKEN_ENV};
 pub use error::ServerError;
 pub use healthcheck::healthcheck;
 pub use openapi::openapi_json;
@@ -193,12 +193,14 @@ async fn termination() {
 pub fn serve(args: &ServeArgs) -> Result<(), ServerError> {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
-    // Already set (embedding): keep that one.
-    let _ = tracing_subscriber::fmt()
+    let log = tracing_subscriber::fmt()
         .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .with_ansi(std::io::stderr().is_terminal())
-        .try_init();
+        .with_writer(std::io::stderr);
+    // Already set (embedding): keep that one.
+    let _ = match args.log_format {
+        LogFormat::Text => log.with_ansi(std::io::stderr().is_terminal()).try_init(),
+        LogFormat::Json => log.json().with_current_span(true).try_init(),
+    };
     let config = Config::from_args(args);
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()

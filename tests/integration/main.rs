@@ -26,6 +26,7 @@ mod scanner_space;
 mod scene_parse;
 mod server_api;
 mod server_connections;
+mod server_ecosystem;
 mod server_errors;
 mod server_jobs;
 mod server_limits;

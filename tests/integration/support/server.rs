@@ -305,16 +305,40 @@ pub struct ServeProcess {
 
 impl ServeProcess {
     pub fn start(name: &str, open_files: Option<u32>, args: &[&str]) -> ServeProcess {
-        use std::io::BufRead;
         let dir = data_dir(name);
+        let mut flags: Vec<std::ffi::OsString> = vec!["--addr".into(), "127.0.0.1:0".into()];
+        flags.extend(["--data".into(), dir.clone().into_os_string()]);
+        flags.extend(args.iter().map(|a| a.into()));
+        Self::spawn(dir, open_files, &flags, &[])
+    }
+
+    /// The same with the address and the data directory from the environment
+    /// (`LATTICERAY_ADDR`, `LATTICERAY_DATA`) and `env` besides.
+    pub fn start_from_env(name: &str, env: &[(&str, &str)]) -> ServeProcess {
+        let dir = data_dir(name);
+        let data = dir.display().to_string();
+        let mut vars = vec![
+            ("LATTICERAY_ADDR", "127.0.0.1:0"),
+            ("LATTICERAY_DATA", &data),
+        ];
+        vars.extend_from_slice(env);
+        Self::spawn(dir.clone(), None, &[], &vars)
+    }
+
+    fn spawn(
+        dir: PathBuf,
+        open_files: Option<u32>,
+        flags: &[std::ffi::OsString],
+        env: &[(&str, &str)],
+    ) -> ServeProcess {
+        use std::io::BufRead;
         let limit = open_files.map_or(String::new(), |n| format!("ulimit -n {n} && "));
         let mut child = std::process::Command::new("sh")
             .arg("-c")
             .arg(format!(r#"{limit}exec "$0" serve "$@""#))
             .arg(env!("CARGO_BIN_EXE_latticeray"))
-            .args(["--addr", "127.0.0.1:0", "--data"])
-            .arg(&dir)
-            .args(args)
+            .args(flags)
+            .envs(env.iter().copied())
             .env_remove("LATTICERAY_TOKEN")
             .env("RUST_LOG", "info")
             .stdin(std::process::Stdio::null())
@@ -329,10 +353,13 @@ impl ServeProcess {
         std::thread::spawn(move || {
             for line in std::io::BufReader::new(stderr).lines() {
                 let Ok(line) = line else { break };
-                if let Some(at) = line.find("listening addr=") {
-                    let rest = &line[at + "listening addr=".len()..];
-                    let addr = rest.split_whitespace().next().unwrap_or_default();
-                    let _ = tx.send(addr.to_string());
+                // The text log says `listening addr=…`, the JSON log `"addr":"…"`.
+                for key in ["listening addr=", "\"addr\":\""] {
+                    if let Some(at) = line.find(key) {
+                        let rest = &line[at + key.len()..];
+                        let addr = rest.split([' ', '"']).next().unwrap_or_default();
+                        let _ = tx.send(addr.to_string());
+                    }
                 }
                 lines.lock().unwrap_or_else(|e| e.into_inner()).push(line);
             }
