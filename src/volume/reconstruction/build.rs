@@ -8,7 +8,7 @@ use crate::volume::ingest::first_non_finite;
 use crate::volume::{LatticeVolume, VolumeError};
 
 use super::block_jacobi::BlockJacobi;
-use super::cg::conjugate_gradients;
+use super::cg::{conjugate_gradients, CgOutcome};
 use super::ghosts::{extend, inside_rows, padded};
 use super::operator::CosetOperator;
 
@@ -20,6 +20,20 @@ pub struct SolveOptions {
     pub tolerance: f64,
     /// Stop after this many iterations (one operator application each) regardless.
     pub max_iterations: usize,
+}
+
+impl SolveOptions {
+    /// The tolerance must be a finite number ≥ 0.
+    pub(super) fn check(&self) -> Result<(), VolumeError> {
+        if self.tolerance.is_finite() && self.tolerance >= 0.0 {
+            Ok(())
+        } else {
+            Err(VolumeError::Invalid(format!(
+                "the solver tolerance must be a finite number ≥ 0, got {}",
+                self.tolerance
+            )))
+        }
+    }
 }
 
 impl Default for SolveOptions {
@@ -44,6 +58,34 @@ pub struct SolveReport {
     pub max_sample_error: f64,
 }
 
+impl SolveReport {
+    /// The report of a solve that ended with `outcome` (aiming at residual `target`),
+    /// whose stored coefficients give `fitted` at the lattice points of the `samples`.
+    pub(super) fn measure(
+        samples: &[f64],
+        fitted: &[f64],
+        outcome: CgOutcome,
+        target: f64,
+    ) -> Self {
+        let (mut squared, mut worst, mut norm) = (0.0f64, 0.0f64, 0.0f64);
+        for (s, f) in samples.iter().zip(fitted) {
+            squared += (s - f) * (s - f);
+            worst = worst.max((s - f).abs());
+            norm += s * s;
+        }
+        SolveReport {
+            iterations: outcome.iterations,
+            converged: outcome.residual <= target,
+            relative_residual: if norm > 0.0 {
+                (squared / norm).sqrt()
+            } else {
+                0.0
+            },
+            max_sample_error: worst,
+        }
+    }
+}
+
 /// The solved coefficients: per coset with points, the coset and its padded twin (whose
 /// `base` is in `coefficients`).
 #[derive(Debug, Clone, PartialEq)]
@@ -55,12 +97,7 @@ pub(super) struct Solved {
 
 /// The coefficients of the spline through every sample of `volume`.
 pub(super) fn solve(volume: &LatticeVolume, options: SolveOptions) -> Result<Solved, VolumeError> {
-    if !(options.tolerance.is_finite() && options.tolerance >= 0.0) {
-        return Err(VolumeError::Invalid(format!(
-            "the solver tolerance must be a finite number ≥ 0, got {}",
-            options.tolerance
-        )));
-    }
+    options.check()?;
     check_samples(volume)?;
     let layout = volume.grid.layout();
     let stride = layout.kind().coset_stride();
@@ -111,22 +148,7 @@ pub(super) fn solve(volume: &LatticeVolume, options: SolveOptions) -> Result<Sol
     let stored: Vec<f64> = coefficients.iter().map(|&v| v as f64).collect();
     let mut fitted = vec![0.0; samples.len()];
     with_ghosts.apply(&stored, &mut fitted);
-    let (mut squared, mut worst, mut norm) = (0.0f64, 0.0f64, 0.0f64);
-    for (s, f) in samples.iter().zip(&fitted) {
-        squared += (s - f) * (s - f);
-        worst = worst.max((s - f).abs());
-        norm += s * s;
-    }
-    let report = SolveReport {
-        iterations: outcome.iterations,
-        converged: outcome.residual <= target,
-        relative_residual: if norm > 0.0 {
-            (squared / norm).sqrt()
-        } else {
-            0.0
-        },
-        max_sample_error: worst,
-    };
+    let report = SolveReport::measure(&samples, &fitted, outcome, target);
     Ok(Solved {
         coefficients,
         cosets,
@@ -139,7 +161,7 @@ fn len(c: &Coset) -> usize {
 }
 
 /// Samples must be finite: one NaN would spread through every coefficient.
-fn check_samples(volume: &LatticeVolume) -> Result<(), VolumeError> {
+pub(super) fn check_samples(volume: &LatticeVolume) -> Result<(), VolumeError> {
     let data = volume.grid.data();
     for (c, coset) in volume.grid.layout().cosets().iter().enumerate() {
         if let Some((index, value)) =

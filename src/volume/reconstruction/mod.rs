@@ -28,12 +28,14 @@
 
 mod axis;
 mod block_jacobi;
+mod box_spline;
 mod build;
 mod cg;
 mod ghosts;
 mod operator;
 mod spline;
 
+pub use box_spline::{BoxFilter, BoxSpline};
 pub use build::{SolveOptions, SolveReport};
 pub use spline::LatticeSpline;
 #[cfg(test)]
