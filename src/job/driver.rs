@@ -252,9 +252,10 @@ pub fn run_stages<C: CacheHook>(
     check(0.2)?;
 
     let surface_key = format!(
-        "{lattice_key}:{iso:?}:{}:{:?}",
+        "{lattice_key}:{iso:?}:{}:{:?}:{}",
         estimator_name(scene.surface.estimator),
-        scene.surface.offset
+        scene.surface.offset,
+        scene.surface.reconstruction_on(scene.lattice.kind).name()
     );
     let (surface, surface_ms) =
         input.stage(Stage::Surface, &surface_key, &mut cached, |input| {

@@ -6,6 +6,7 @@ pub mod driver;
 mod error;
 pub mod input;
 pub mod pipeline;
+pub mod reconstruction;
 pub mod scene;
 pub mod stats;
 pub mod truth;

@@ -13,7 +13,7 @@ use crate::surface::{
     Estimator, EstimatorSource, MomentOperator, Reconstruction, Surface, SurfaceParams,
 };
 use crate::volume::bspline::BSpline;
-use crate::volume::reconstruction::{LatticeSpline, SolveOptions};
+use crate::volume::reconstruction::{BoxSpline, LatticeSpline, SolveOptions};
 use crate::volume::resample::resample;
 use crate::volume::synthetic::{sample_on_lattice, SyntheticSpec};
 use crate::volume::{AnalyticScalarField, LatticeVolume, ScalarField};
@@ -72,6 +72,32 @@ const RENDER_SOLVE: SolveOptions = SolveOptions {
     max_iterations: 4000,
 };
 
+/// How far a box spline's coefficients are solved: its shifts are a stable basis, so the
+/// solve reaches 1e-6 in a few tens of iterations.
+const BOX_SOLVE: SolveOptions = SolveOptions {
+    tolerance: 1e-6,
+    max_iterations: 1000,
+};
+
+/// The continuous reconstruction of a lattice volume's own samples that the scene asks
+/// for (or its lattice's default).
+fn lattice_field(volume: &LatticeVolume, scene: &Scene) -> Result<Arc<dyn ScalarField>, JobError> {
+    let filter = scene.surface.reconstruction_on(volume.lattice.kind);
+    if !filter.fits(volume.lattice.kind) {
+        return Err(JobError::Unsupported(format!(
+            "reconstruction \"{}\" does not exist on {}",
+            filter.name(),
+            volume.lattice.kind
+        )));
+    }
+    Ok(match (volume.as_cubic(), filter.box_filter()) {
+        // CC samples with the same B-spline as a cubic file of them, so both render alike.
+        (Some(cubic), _) => Arc::new(BSpline::interpolate(&cubic)?),
+        (None, Some(b)) => Arc::new(BoxSpline::interpolate(volume, b, BOX_SOLVE)?),
+        (None, None) => Arc::new(LatticeSpline::interpolate_with(volume, RENDER_SOLVE)?),
+    })
+}
+
 /// The smooth surface with the scene's estimator. The gradient estimator reads the
 /// continuous reconstruction of the samples (the cubic B-spline of a cubic input, the
 /// lattice's own spline of every other volume) and refines the hits on it.
@@ -103,12 +129,10 @@ pub fn build_surface(
             )),
             (Estimator::Gradient, _) => {
                 // A cubic input keeps its own reconstruction; every other volume is its lattice
-                // samples, reconstructed on that lattice (CC samples with the same B-spline as a
-                // cubic file of them, so both render alike).
-                let field: Arc<dyn ScalarField> = match (input, volume.as_cubic()) {
-                    (VolumeInput::Cubic(v), _) => Arc::new(BSpline::interpolate(v)?),
-                    (_, Some(cubic)) => Arc::new(BSpline::interpolate(&cubic)?),
-                    (_, None) => Arc::new(LatticeSpline::interpolate_with(volume, RENDER_SOLVE)?),
+                // samples, reconstructed on that lattice.
+                let field: Arc<dyn ScalarField> = match input {
+                    VolumeInput::Cubic(v) => Arc::new(BSpline::interpolate(v)?),
+                    _ => lattice_field(volume, scene)?,
                 };
                 let surface = Surface::build(volume, &EstimatorSource::Gradient(&*field), &params)?;
                 // An offset surface is no longer the field's iso-surface: its hits stay the
@@ -271,6 +295,13 @@ pub(super) fn render_prepared(
             spacing: surface.lattice().spacing(),
         },
         estimator: estimator_name(scene.surface.estimator).into(),
+        reconstruction: (scene.surface.estimator == Estimator::Gradient).then(|| {
+            scene
+                .surface
+                .reconstruction_on(scene.lattice.kind)
+                .name()
+                .into()
+        }),
         tracer: tracer_name(scene.tracer).into(),
         fallback_cells: surface.fallback_cells,
         surface_bytes: band_bytes + class_bytes,

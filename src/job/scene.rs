@@ -26,6 +26,8 @@ pub use crate::surface::Estimator;
 pub use crate::volume::ingest::{DType, Endian};
 use crate::volume::synthetic::SyntheticSpec;
 
+use super::reconstruction::ReconstructionFilter;
+
 /// The iso-value of a scene without `iso` on a volume without a default of its own.
 pub const DEFAULT_ISO: f64 = 0.5;
 /// Largest image side, in pixels.
@@ -222,8 +224,9 @@ impl Default for LatticeSpec {
     }
 }
 
-/// `{"estimator": …, "offset": d}`: `offset` shifts the surface along its normal (world
-/// units).
+/// `{"estimator": …, "offset": d, "reconstruction": …}`: `offset` shifts the surface
+/// along its normal (world units); `reconstruction` is the continuous reconstruction of
+/// the samples the gradient estimator reads (None: the lattice's default).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SurfaceSpec {
@@ -231,6 +234,16 @@ pub struct SurfaceSpec {
     pub estimator: Estimator,
     #[serde(default)]
     pub offset: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reconstruction: Option<ReconstructionFilter>,
+}
+
+impl SurfaceSpec {
+    /// The reconstruction filter in effect on `kind`.
+    pub fn reconstruction_on(&self, kind: LatticeKind) -> ReconstructionFilter {
+        self.reconstruction
+            .unwrap_or_else(|| ReconstructionFilter::default_for(kind))
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -304,6 +317,24 @@ impl Scene {
                 "lattice.density",
                 format!("must be finite and > 0, got {density}"),
             ));
+        }
+        if let Some(filter) = self.surface.reconstruction {
+            let kind = self.lattice.kind;
+            if !filter.fits(kind) {
+                let valid: Vec<String> = ReconstructionFilter::valid_for(kind)
+                    .iter()
+                    .map(|f| format!("\"{}\"", f.name()))
+                    .collect();
+                return Err(invalid(
+                    "surface.reconstruction",
+                    format!(
+                        "\"{}\" is a {} filter and does not exist on {kind}; on {kind} use {}",
+                        filter.name(),
+                        filter.box_filter().map_or(kind, |b| b.lattice()),
+                        valid.join(" or ")
+                    ),
+                ));
+            }
         }
         if !self.surface.offset.is_finite() {
             return Err(invalid(

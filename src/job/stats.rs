@@ -48,6 +48,10 @@ pub struct JobStats {
     pub hits: u64,
     pub lattice: LatticeStats,
     pub estimator: String,
+    /// With the gradient estimator: the reconstruction filter of lattice samples (a cubic
+    /// input is read through its own cubic B-spline).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reconstruction: Option<String>,
     pub tracer: String,
     /// Band cells without an estimate (given ±½ cube side by their class).
     pub fallback_cells: usize,

@@ -7,6 +7,8 @@ use utoipa::openapi::schema::{
 };
 use utoipa::openapi::{Ref, RefOr};
 
+use crate::job::reconstruction::ReconstructionFilter;
+
 pub const SCENE: &str = "Scene";
 pub const SYNTHETIC: &str = "Synthetic";
 
@@ -190,6 +192,16 @@ pub fn scene() -> Schema {
                         (
                             "offset",
                             s(number("along the normal, world units (default 0)")),
+                        ),
+                        (
+                            "reconstruction",
+                            s(one_of_strings(
+                                &ReconstructionFilter::ALL.map(ReconstructionFilter::name),
+                                "the reconstruction of lattice samples the gradient estimator \
+                                 reads; box_bcc_* on bcc only, box_fcc_six on fcc only, \
+                                 coset_bspline on every lattice (the default); a filter of \
+                                 another lattice is a 400",
+                            )),
                         ),
                     ],
                     &[],

@@ -54,3 +54,17 @@ impl ScalarField for super::reconstruction::LatticeSpline {
         super::reconstruction::LatticeSpline::bytes(self)
     }
 }
+
+impl ScalarField for super::reconstruction::BoxSpline {
+    fn value_gradient(&self, x: [f64; 3]) -> (f64, [f64; 3]) {
+        self.value_and_gradient(x)
+    }
+
+    fn value(&self, x: [f64; 3]) -> f64 {
+        super::reconstruction::BoxSpline::value(self, x)
+    }
+
+    fn bytes(&self) -> usize {
+        super::reconstruction::BoxSpline::bytes(self)
+    }
+}

@@ -142,5 +142,31 @@ fn render_writes_the_asked_outputs() {
     ]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("fovv"));
+    // A box spline of BCC on a CC lattice: one line naming the valid filter.
+    std::fs::write(
+        &scene,
+        serde_json::json!({
+            "volume": {"synthetic": {"kind": "sphere", "size": [16, 16, 16], "radius": 5}},
+            "lattice": {"kind": "cc"},
+            "surface": {"reconstruction": "box_bcc_linear"},
+            "camera": {"eye": [40, -30, 25], "target": [7.5, 7.5, 7.5]},
+            "image": {"width": 8, "height": 8}
+        })
+        .to_string(),
+    )
+    .unwrap();
+    let bad = latticeray(&[
+        "render",
+        scene.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("surface.reconstruction") && err.contains("\"coset_bspline\""),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

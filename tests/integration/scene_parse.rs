@@ -72,7 +72,8 @@ fn defaults() {
         s.surface,
         SurfaceSpec {
             estimator: Estimator::Gradient,
-            offset: 0.0
+            offset: 0.0,
+            reconstruction: None
         }
     );
     assert_eq!(s.tracer, Tracer::Line);

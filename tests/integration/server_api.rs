@@ -473,6 +473,16 @@ fn bad_input_gets_a_4xx_json_error() {
     let mut s = good.clone();
     s["volume"] = json!("vol_../../etc");
     expect_error(&post_json(addr, "/v1/jobs", &s), 400, "invalid_scene");
+    // A reconstruction filter of another lattice: the message names this lattice's.
+    let mut s = good.clone();
+    s["lattice"] = json!({"kind": "fcc"});
+    s["surface"] = json!({"reconstruction": "box_bcc_quintic"});
+    let r = post_json(addr, "/v1/jobs", &s);
+    expect_error(&r, 400, "invalid_scene");
+    for name in ["surface.reconstruction", "box_fcc_six", "coset_bspline"] {
+        assert!(r.message().contains(name), "{}", r.message());
+    }
+    assert!(!r.message().contains("box_bcc_linear"), "{}", r.message());
     let mut s = good;
     s["volume"] = json!({"synthetic": {"kind": "cube", "size": [8, 8, 8]}});
     expect_error(&post_json(addr, "/v1/jobs", &s), 400, "invalid_synthetic");

@@ -131,11 +131,11 @@ impl BoxSplineTable {
         let (lo, hi) = support_box(&directions);
         let keys = KeyBox::covering(fam, lo, hi);
         let exps = exponents(degree);
-        // Cells are at least 1/6 of a cubic lattice unit: this density puts about 8 × the
-        // points a piece needs into the smallest.
-        let wanted = 2 * exps.len() + 4;
+        // Cells are at least 1/6 of a cubic lattice unit: this density puts about 3 × the
+        // points a piece is fitted through into the smallest.
+        let wanted = exps.len() + exps.len() / 2 + 4;
         let box_volume: f64 = (0..3).map(|a| hi[a] - lo[a]).product();
-        let count = (box_volume * 6.0 * 8.0 * wanted as f64) as usize;
+        let count = (box_volume * 6.0 * 3.0 * wanted as f64) as usize;
         let mut points: Vec<Vec<[f64; 3]>> = vec![Vec::new(); keys.len()];
         for x in spread(lo, hi, count) {
             if let Some(i) = keys.index(&keys.key(x)) {
@@ -148,14 +148,13 @@ impl BoxSplineTable {
         let mut pieces = Vec::new();
         let mut fit_residual = 0.0f64;
         for (i, pts) in points.iter().enumerate() {
-            if pts.is_empty() {
+            // A box spline is positive inside its support, whose faces are knot planes: a
+            // cell is inside or outside as a whole, so one point tells.
+            if pts.is_empty() || reference(pts[0]) == 0.0 {
                 continue;
             }
             let values: Vec<f64> = pts.iter().map(|&x| reference(x)).collect();
             let top = values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            if top == 0.0 {
-                continue;
-            }
             if pts.len() < exps.len() {
                 return Err(format!(
                     "a cell of the degree-{degree} box spline got {} points, needs {}",
@@ -206,7 +205,8 @@ impl BoxSplineTable {
 
     /// ∫₀¹ M(x − t·ξ) dt, exactly: Gauss–Legendre between consecutive knot-plane crossings.
     fn segment_integral(&self, x: [f64; 3], xi: [i64; 3]) -> f64 {
-        let mut breaks = vec![0.0, 1.0];
+        let mut breaks = Vec::with_capacity(24);
+        breaks.extend([0.0, 1.0]);
         for f in &self.keys.families {
             let n = f.normal.map(|v| v as f64);
             let d = n[0] * xi[0] as f64 + n[1] * xi[1] as f64 + n[2] * xi[2] as f64;
