@@ -9,8 +9,12 @@ use crate::volume::{LatticeVolume, VolumeError};
 use super::super::build::{check_samples, SolveOptions, SolveReport};
 use super::super::cg::conjugate_gradients;
 use super::filter::BoxFilter;
-use super::stencil::Stencil;
+use super::polynomial::{monomial_sum, MAX_DEGREE};
+use super::stencil::{Stencil, FRAME};
 use super::table::BoxSplineTable;
+
+/// Monomials of a polynomial of `MAX_DEGREE` in three variables.
+const MAX_MONOMIALS: usize = (MAX_DEGREE + 1) * (MAX_DEGREE + 2) * (MAX_DEGREE + 3) / 6;
 
 /// The box spline of `filter` through every sample of a lattice volume of its lattice.
 #[derive(Debug, Clone, PartialEq)]
@@ -154,23 +158,22 @@ impl BoxSpline {
         if (0..3).any(|a| !(self.reach_lo[a] < u[a] && u[a] < self.reach_hi[a])) {
             return (0.0, [0.0; 3]);
         }
-        let (b, r, entries) = self.stencil.locate(u);
-        let (mut v, mut g) = (0.0, [0.0; 3]);
-        for e in entries {
+        let (b, r, entries, first) = self.stencil.locate(u);
+        let n = self.table.exps.len();
+        let mut sum = [0.0f64; MAX_MONOMIALS];
+        for (k, e) in entries.iter().enumerate() {
             let q = [b[0] + e.offset[0], b[1] + e.offset[1], b[2] + e.offset[2]];
             let Some(i) = self.layout.index(q) else {
                 continue;
             };
             let c = self.coefficients[i] as f64;
-            let z = [
-                r[0] - e.offset_f[0],
-                r[1] - e.offset_f[1],
-                r[2] - e.offset_f[2],
-            ];
-            let (pv, pg) = self.table.pieces[e.piece as usize].value_gradient(z, &self.table.exps);
-            v += c * pv;
-            (0..3).for_each(|a| g[a] += c * pg[a]);
+            let row = &self.stencil.rows[(first + k) * n..][..n];
+            for (s, a) in sum[..n].iter_mut().zip(row) {
+                *s += c * a;
+            }
         }
+        let v = [0, 1, 2].map(|a| r[a] - FRAME[a]);
+        let (v, g) = monomial_sum(&sum[..n], v, &self.table.exps);
         let to_world = 1.0 / self.lattice.unit_length();
         (v, g.map(|d| d * to_world))
     }

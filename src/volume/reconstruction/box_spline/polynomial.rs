@@ -17,6 +17,33 @@ pub(super) fn exponents(degree: usize) -> Vec<[usize; 3]> {
     e
 }
 
+/// Σ_m c_m·u^e_m and its gradient in u, for the exponents `exps` (degree ≤ MAX_DEGREE).
+#[inline]
+pub(super) fn monomial_sum(
+    coefficients: &[f64],
+    u: [f64; 3],
+    exps: &[[usize; 3]],
+) -> (f64, [f64; 3]) {
+    // q[a][e + 1] = u_a^e and q[a][0] = 0, so the derivative's u^(e − 1) needs no branch
+    // at e = 0.
+    let mut q = [[0.0f64; MAX_DEGREE + 2]; 3];
+    for a in 0..3 {
+        q[a][1] = 1.0;
+        for e in 2..MAX_DEGREE + 2 {
+            q[a][e] = q[a][e - 1] * u[a];
+        }
+    }
+    let (mut v, mut g) = (0.0, [0.0; 3]);
+    for (c, &[i, j, k]) in coefficients.iter().zip(exps) {
+        let (x0, y0, z0) = (q[0][i + 1], q[1][j + 1], q[2][k + 1]);
+        v += c * x0 * y0 * z0;
+        g[0] += c * i as f64 * q[0][i] * y0 * z0;
+        g[1] += c * j as f64 * x0 * q[1][j] * z0;
+        g[2] += c * k as f64 * x0 * y0 * q[2][k];
+    }
+    (v, g)
+}
+
 /// Σ c_m · u^e_m with u = (x − centre)·inv_scale: one piece of a piecewise polynomial.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Polynomial {
@@ -30,25 +57,47 @@ impl Polynomial {
     /// Value and gradient at `x`; `exps` are `exponents(degree)` of this polynomial.
     #[inline]
     pub fn value_gradient(&self, x: [f64; 3], exps: &[[usize; 3]]) -> (f64, [f64; 3]) {
-        // q[a][e + 1] = u_a^e and q[a][0] = 0, so the derivative's u^(e − 1) needs no
-        // branch at e = 0.
-        let mut q = [[0.0f64; MAX_DEGREE + 2]; 3];
-        for a in 0..3 {
-            let u = (x[a] - self.center[a]) * self.inv_scale;
-            q[a][1] = 1.0;
-            for e in 2..MAX_DEGREE + 2 {
-                q[a][e] = q[a][e - 1] * u;
+        let u = [0, 1, 2].map(|a| (x[a] - self.center[a]) * self.inv_scale);
+        let (v, g) = monomial_sum(&self.coefficients, u, exps);
+        (v, g.map(|d| d * self.inv_scale))
+    }
+
+    /// The same polynomial in the frame v = x − `origin`: its coefficients per exponent of
+    /// `exps`, by binomial expansion of u = (v + origin − centre)·inv_scale.
+    pub fn translated(&self, origin: [f64; 3], exps: &[[usize; 3]]) -> Vec<f64> {
+        let degree = exps.iter().map(|e| e[0] + e[1] + e[2]).max().unwrap_or(0);
+        let mut at = vec![usize::MAX; (degree + 1).pow(3)];
+        let slot = |e: [usize; 3]| (e[0] * (degree + 1) + e[1]) * (degree + 1) + e[2];
+        for (m, e) in exps.iter().enumerate() {
+            at[slot(*e)] = m;
+        }
+        let s = self.inv_scale;
+        let beta = [0, 1, 2].map(|a| (origin[a] - self.center[a]) * s);
+        // Per axis and exponent e: the coefficients of v^k in (s·v + β)^e.
+        let expand = |a: usize, e: usize| -> Vec<f64> {
+            let mut row = vec![1.0];
+            for _ in 0..e {
+                let mut next = vec![0.0; row.len() + 1];
+                for (k, c) in row.iter().enumerate() {
+                    next[k] += c * beta[a];
+                    next[k + 1] += c * s;
+                }
+                row = next;
+            }
+            row
+        };
+        let mut out = vec![0.0; exps.len()];
+        for (c, e) in self.coefficients.iter().zip(exps) {
+            let (x, y, z) = (expand(0, e[0]), expand(1, e[1]), expand(2, e[2]));
+            for (i, cx) in x.iter().enumerate() {
+                for (j, cy) in y.iter().enumerate() {
+                    for (k, cz) in z.iter().enumerate() {
+                        out[at[slot([i, j, k])]] += c * cx * cy * cz;
+                    }
+                }
             }
         }
-        let (mut v, mut g) = (0.0, [0.0; 3]);
-        for (c, &[i, j, k]) in self.coefficients.iter().zip(exps) {
-            let (x0, y0, z0) = (q[0][i + 1], q[1][j + 1], q[2][k + 1]);
-            v += c * x0 * y0 * z0;
-            g[0] += c * i as f64 * q[0][i] * y0 * z0;
-            g[1] += c * j as f64 * x0 * q[1][j] * z0;
-            g[2] += c * k as f64 * x0 * y0 * q[2][k];
-        }
-        (v, g.map(|d| d * self.inv_scale))
+        out
     }
 
     /// The least-squares polynomial of `degree` through `values` at `points` (at least as
@@ -170,6 +219,13 @@ mod tests {
         let want = df(x);
         for a in 0..3 {
             assert!((g[a] - want[a]).abs() < 1e-9, "{g:?} vs {want:?}");
+        }
+        let origin = [1.0, 1.5, -0.5];
+        let moved = poly.translated(origin, &exps);
+        let (mv, mg) = monomial_sum(&moved, [0, 1, 2].map(|a| x[a] - origin[a]), &exps);
+        assert!((mv - v).abs() < 1e-11, "{mv} vs {v}");
+        for a in 0..3 {
+            assert!((mg[a] - g[a]).abs() < 1e-9, "{mg:?} vs {g:?}");
         }
     }
 }

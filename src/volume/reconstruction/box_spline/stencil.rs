@@ -11,6 +11,9 @@ use super::table::{support_box, BoxSplineTable};
 /// Period of the base points per axis, in lattice units (a lattice vector on BCC and FCC).
 pub(super) const PERIOD: f64 = 2.0;
 
+/// The frame of the entries' translated pieces: v = r − FRAME, in [−1, 1)³.
+pub(super) const FRAME: [f64; 3] = [1.0; 3];
+
 /// One term of an evaluation: the coefficient at b + offset times piece(r − offset).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct Entry {
@@ -26,6 +29,10 @@ pub(super) struct Stencil {
     /// Per dense key of r's cell, its entries in `entries`.
     ranges: Vec<(u32, u32)>,
     entries: Vec<Entry>,
+    /// Per entry, its piece M(r − offset) as a polynomial in v = r − FRAME (one row of
+    /// the filter's monomials each), so an evaluation sums coefficient-weighted rows and
+    /// evaluates one polynomial.
+    pub rows: Vec<f64>,
     /// The centred box spline's non-zero values at lattice points: the prefilter's taps.
     pub taps: Vec<([i64; 3], f64)>,
     /// Entries of the largest cell: the most coefficients one evaluation reads.
@@ -57,6 +64,7 @@ impl Stencil {
         };
         let mut ranges = Vec::with_capacity(cells.len());
         let mut entries = Vec::new();
+        let mut rows = Vec::new();
         let mut max_entries = 0;
         for c in 0..cells.len() {
             let key = cells.key_at(c);
@@ -68,6 +76,8 @@ impl Stencil {
                     .index(&shifted)
                     .and_then(|i| table.piece_of_cell(i))
                 {
+                    let origin = [0, 1, 2].map(|a| FRAME[a] - j[a] as f64);
+                    rows.extend(table.pieces[piece as usize].translated(origin, &table.exps));
                     entries.push(Entry {
                         offset: j,
                         offset_f: j.map(|v| v as f64),
@@ -103,24 +113,24 @@ impl Stencil {
             cells,
             ranges,
             entries,
+            rows,
             taps,
             max_entries,
         }
     }
 
-    /// The base point and r for lattice position u (finite), and the entries of r's cell.
+    /// The base point and r for lattice position u (finite), the entries of r's cell and
+    /// the index of its first entry.
     #[inline]
-    pub fn locate(&self, u: [f64; 3]) -> ([i64; 3], [f64; 3], &[Entry]) {
+    pub fn locate(&self, u: [f64; 3]) -> ([i64; 3], [f64; 3], &[Entry], usize) {
         let w = [0, 1, 2].map(|a| u[a] + self.shift[a]);
         let b = w.map(|v| PERIOD * (v / PERIOD).floor());
         let r = [0, 1, 2].map(|a| (w[a] - b[a]).clamp(0.0, PERIOD * (1.0 - f64::EPSILON)));
-        let entries = match self.cells.index(&self.cells.key(r)) {
-            Some(c) => {
-                let (s, e) = self.ranges[c];
-                &self.entries[s as usize..e as usize]
-            }
-            None => &[],
+        let (s, e) = match self.cells.index(&self.cells.key(r)) {
+            Some(c) => self.ranges[c],
+            None => (0, 0),
         };
-        (b.map(|v| v as i64), r, entries)
+        let entries = &self.entries[s as usize..e as usize];
+        (b.map(|v| v as i64), r, entries, s as usize)
     }
 }

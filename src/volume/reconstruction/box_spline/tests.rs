@@ -58,7 +58,7 @@ fn shifts_sum_to_one_with_zero_gradient() {
         let mut worst = 0.0f64;
         for _ in 0..4000 {
             let u = [0; 3].map(|_: i32| rng.uniform(-5.0, 5.0));
-            let (_, r, entries) = stencil.locate(u);
+            let (_, r, entries, _) = stencil.locate(u);
             let (mut v, mut g) = (0.0, [0.0; 3]);
             for e in entries {
                 let z = [0, 1, 2].map(|a| r[a] - e.offset_f[a]);
