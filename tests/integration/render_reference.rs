@@ -130,3 +130,60 @@ fn marschner_lobb_lattice_samples_match_the_coset_sum_peer() {
         );
     }
 }
+
+/// The figure in docs/accuracy.md: Marschner–Lobb 41³ from raw f32 samples as normal maps
+/// (RGB = (n + 1)/2), side by side: the analytic truth, the reference caster on the CC
+/// samples, latticeray on CC ρ1, BCC ρ2 and FCC ρ2.
+/// `cargo test --release --test integration side_by_side -- --ignored` writes it.
+#[test]
+#[ignore = "writes docs/images/ml41-normals.png"]
+fn side_by_side_normal_maps_for_the_docs() {
+    let size = 256u32;
+    let spec = SyntheticSpec::from_json(ML41).unwrap();
+    let field = spec.field();
+    let iso = spec.iso();
+    let samples = sample_on_cubic(&spec);
+    let camera = Camera::new(&camera_spec(), size, size).unwrap();
+    let spline = BSpline::interpolate(&samples).unwrap();
+    let truth: Vec<Option<[f64; 3]>> = (0..size * size)
+        .map(|k| {
+            let ray = camera.pixel_ray(k % size, k / size);
+            field
+                .intersect_at(iso, ray.origin, ray.direction, 0.0, f64::INFINITY)
+                .map(|h| h.normal)
+        })
+        .collect();
+    let as_normals = |f: &Frame| -> Vec<Option<[f64; 3]>> {
+        let (d, n) = (f.depth.as_ref().unwrap(), f.normal.as_ref().unwrap());
+        (0..d.len())
+            .map(|k| d[k].is_finite().then(|| n[k].map(f64::from)))
+            .collect()
+    };
+    let input = VolumeInput::Cubic(Arc::new(samples));
+    let mut panels = vec![
+        truth,
+        as_normals(&reference_caster::cast(
+            &spline,
+            iso,
+            spec.world_max(),
+            &camera,
+        )),
+    ];
+    for (kind, density) in [("cc", 1.0), ("bcc", 2.0), ("fcc", 2.0)] {
+        panels.push(as_normals(&latticeray_frame(&input, kind, density, size)));
+    }
+    let mut strip = image::RgbImage::new(size * panels.len() as u32, size);
+    for (p, panel) in panels.iter().enumerate() {
+        for (k, n) in panel.iter().enumerate() {
+            let rgb = n.map_or([0; 3], |n| n.map(|c| ((c + 1.0) * 127.5).round() as u8));
+            strip.put_pixel(
+                p as u32 * size + k as u32 % size,
+                k as u32 / size,
+                image::Rgb(rgb),
+            );
+        }
+    }
+    let out = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/images");
+    std::fs::create_dir_all(&out).unwrap();
+    strip.save(out.join("ml41-normals.png")).unwrap();
+}

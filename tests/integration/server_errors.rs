@@ -1,7 +1,7 @@
 //! Errors as a hostile or careless client meets them: always JSON, never a server path,
 //! ids cut short, raw uploads taken as raw whatever their first bytes.
 
-use crate::support::ingest::Nii;
+use crate::support::nifti::Nii;
 use crate::support::server::*;
 use latticeray::volume::ingest::{DType, Endian};
 

@@ -7,7 +7,7 @@ use std::time::Instant;
 use flate2::write::GzEncoder;
 use flate2::Compression;
 
-use crate::support::ingest::Nii;
+use crate::support::nifti::Nii;
 use crate::support::server::*;
 use latticeray::volume::ingest::{DType, Endian};
 
