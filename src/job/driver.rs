@@ -14,7 +14,7 @@ use crate::geometry::Affine;
 use crate::render::Frame;
 use crate::surface::Surface;
 use crate::volume::synthetic::SyntheticSpec;
-use crate::volume::LatticeVolume;
+use crate::volume::{Cancel, LatticeVolume};
 
 use super::input::VolumeInput;
 use super::pipeline::{build_surface, lattice_volume, render_prepared, Prepared};
@@ -254,7 +254,9 @@ pub fn run_stages<C: CacheHook>(
     let lattice_key = format!("{}:{:?}", scene.lattice.kind, scene.lattice.density);
     let (lattice, resample_ms) =
         input.stage(Stage::Resample, &lattice_key, &mut cached, |input| {
-            let (volume, skipped) = hook.install(|| lattice_volume(input, scene))?;
+            let keep_going = || progress(0.0);
+            let cancel = Cancel::new(&keep_going);
+            let (volume, skipped) = hook.install(|| lattice_volume(input, scene, cancel))?;
             Ok(LatticeStage { volume, skipped })
         })?;
     timings.resample = resample_ms;
@@ -267,7 +269,9 @@ pub fn run_stages<C: CacheHook>(
     );
     let (surface, surface_ms) =
         input.stage(Stage::Surface, &surface_key, &mut cached, |input| {
-            let surface = hook.install(|| build_surface(input, &lattice.volume, scene))?;
+            let keep_going = || progress(0.2);
+            let cancel = Cancel::new(&keep_going);
+            let surface = hook.install(|| build_surface(input, &lattice.volume, scene, cancel))?;
             Ok(SurfaceStage { surface })
         })?;
     timings.surface = surface_ms;
@@ -366,7 +370,10 @@ mod tests {
             true
         })
         .unwrap();
-        let seen = seen.into_inner().unwrap();
+        let mut seen = seen.into_inner().unwrap();
+        assert!(seen.windows(2).all(|w| w[0] <= w[1]), "{seen:?}");
+        // The stages' own checks repeat the mark they started from.
+        seen.dedup();
         assert_eq!(seen[..2], [0.2, 0.4], "{seen:?}");
         assert!(seen.windows(2).all(|w| w[0] <= w[1]), "{seen:?}");
         // 1 is the service's to set, once the results are stored.

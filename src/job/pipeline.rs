@@ -15,9 +15,9 @@ use crate::surface::{
 };
 use crate::volume::bspline::BSpline;
 use crate::volume::reconstruction::{LatticeSpline, SolveOptions};
-use crate::volume::resample::resample;
+use crate::volume::resample::resample_with;
 use crate::volume::synthetic::{sample_on_lattice, SyntheticSpec};
-use crate::volume::{AnalyticScalarField, LatticeVolume, ScalarField};
+use crate::volume::{AnalyticScalarField, Cancel, LatticeVolume, ScalarField};
 
 use super::driver::{JobOutput, Progress};
 use super::input::VolumeInput;
@@ -34,6 +34,7 @@ fn ms(t: Instant) -> f64 {
 pub fn lattice_volume(
     input: &VolumeInput,
     scene: &Scene,
+    cancel: Cancel<'_>,
 ) -> Result<(LatticeVolume, Option<String>), JobError> {
     let (kind, density) = (scene.lattice.kind, scene.lattice.density);
     match input {
@@ -44,7 +45,7 @@ pub fn lattice_volume(
             ),
         )),
         VolumeInput::Cubic(v) => {
-            let r = resample(v, kind, density, false)?;
+            let r = resample_with(v, kind, density, false, cancel)?;
             Ok((r.volume, r.skipped.map(str::to_string)))
         }
         VolumeInput::Lattice(v) => {
@@ -80,6 +81,7 @@ pub fn build_surface(
     input: &VolumeInput,
     volume: &LatticeVolume,
     scene: &Scene,
+    cancel: Cancel<'_>,
 ) -> Result<Surface, JobError> {
     let params = SurfaceParams {
         iso: scene.iso_on(input.synthetic()),
@@ -89,13 +91,16 @@ pub fn build_surface(
     let moments = || MomentOperator::for_lattice(&volume.lattice);
     let surface =
         match (scene.surface.estimator, input) {
-            (Estimator::Moments, _) => {
-                Surface::build(volume, &EstimatorSource::Moments(&moments()), &params)?
-            }
+            (Estimator::Moments, _) => Surface::build_with(
+                volume,
+                &EstimatorSource::Moments(&moments()),
+                &params,
+                cancel,
+            )?,
             (Estimator::Analytic, VolumeInput::Synthetic(spec)) => {
                 let field = spec.field();
                 let f = AnalyticScalarField(field.as_ref());
-                Surface::build(volume, &EstimatorSource::Gradient(&f), &params)?
+                Surface::build_with(volume, &EstimatorSource::Gradient(&f), &params, cancel)?
             }
             (Estimator::Analytic, _) => return Err(JobError::Unsupported(
                 "estimator \"analytic\" needs a synthetic volume; for samples use \"gradient\" \
@@ -109,9 +114,14 @@ pub fn build_surface(
                 let field: Arc<dyn ScalarField> = match (input, volume.as_cubic()) {
                     (VolumeInput::Cubic(v), _) => Arc::new(BSpline::interpolate(v)?),
                     (_, Some(cubic)) => Arc::new(BSpline::interpolate(&cubic)?),
-                    (_, None) => Arc::new(LatticeSpline::interpolate_with(volume, RENDER_SOLVE)?),
+                    (_, None) => Arc::new(LatticeSpline::interpolate_with(
+                        volume,
+                        RENDER_SOLVE,
+                        cancel,
+                    )?),
                 };
-                let surface = Surface::build(volume, &EstimatorSource::Gradient(&*field), &params)?;
+                let gradient = EstimatorSource::Gradient(&*field);
+                let surface = Surface::build_with(volume, &gradient, &params, cancel)?;
                 // An offset surface is no longer the field's iso-surface: its hits stay the
                 // band's own.
                 if params.offset == 0.0 {

@@ -58,7 +58,8 @@ fn volume_lattice(kind: LatticeKind) -> Option<Lattice> {
     );
     let scene = crate::job::Scene::from_json(&scene.to_string()).ok()?;
     let input = crate::job::load_volume(&scene.volume).ok()?;
-    let (volume, _) = crate::job::pipeline::lattice_volume(&input, &scene).ok()?;
+    let (volume, _) =
+        crate::job::pipeline::lattice_volume(&input, &scene, crate::volume::Cancel::NEVER).ok()?;
     Some(volume.lattice)
 }
 

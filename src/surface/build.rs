@@ -8,7 +8,7 @@ use std::collections::HashMap;
 
 use crate::geometry::{add_i, length};
 use crate::lattice::{Lattice, LatticeGrid};
-use crate::volume::LatticeVolume;
+use crate::volume::{Cancel, Cancelled, LatticeVolume};
 
 use super::band::{pack, packable, unpack, BandKey, SurfaceBand};
 use super::classify::{Classification, OBJECT};
@@ -53,11 +53,26 @@ pub struct Surface {
     reconstruction: Option<Reconstruction>,
 }
 
+/// Band cells per block of the estimator's work: the cancellation check is asked once per
+/// block (a block of gradient estimates takes well under a millisecond).
+const BAND_BLOCK: usize = 1024;
+
 impl Surface {
     pub fn build(
         volume: &LatticeVolume,
         source: &EstimatorSource<'_>,
         params: &SurfaceParams,
+    ) -> Result<Self, SurfaceError> {
+        Self::build_with(volume, source, params, Cancel::NEVER)
+    }
+
+    /// `build`, asking `cancel` once per block of band cells the estimator works on: a
+    /// cancelled build ends with `SurfaceError::Cancelled`.
+    pub fn build_with(
+        volume: &LatticeVolume,
+        source: &EstimatorSource<'_>,
+        params: &SurfaceParams,
+        cancel: Cancel<'_>,
     ) -> Result<Self, SurfaceError> {
         if !params.iso.is_finite() {
             return Err(SurfaceError::BadIso(params.iso));
@@ -93,11 +108,9 @@ impl Surface {
             source,
             params,
         };
+        cancel.check()?;
         let keys = band_keys(&classification);
-        let distances: Vec<Option<f64>> = keys
-            .par_iter()
-            .map(|&k| estimator.distance(unpack(k)))
-            .collect();
+        let distances = estimator.distances(&keys, cancel)?;
         let offset = params.offset;
         let inradius = inradius(&lattice);
         // Paper, section 4: a displacement below the voxel size changes only the
@@ -108,12 +121,9 @@ impl Surface {
         let surface = if offset == 0.0 || keeps_classes {
             Self::from_distances(lattice, classification, &keys, &distances, offset)
         } else {
-            let moved = reclassify(&estimator, &classification, &keys, offset, inradius);
+            let moved = reclassify(&estimator, &classification, &keys, offset, inradius, cancel)?;
             let keys = band_keys(&moved);
-            let distances: Vec<Option<f64>> = keys
-                .par_iter()
-                .map(|&k| estimator.distance(unpack(k)))
-                .collect();
+            let distances = estimator.distances(&keys, cancel)?;
             let mut s = Self::from_distances(lattice, moved, &keys, &distances, offset);
             s.reclassified = true;
             s
@@ -265,6 +275,27 @@ impl CellEstimator<'_> {
         }
     }
 
+    /// The distance of every cell of `keys`, in parallel blocks of `BAND_BLOCK` cells,
+    /// asking `cancel` once per block.
+    fn distances(
+        &self,
+        keys: &[BandKey],
+        cancel: Cancel<'_>,
+    ) -> Result<Vec<Option<f64>>, Cancelled> {
+        let mut distances = vec![None; keys.len()];
+        distances
+            .par_chunks_mut(BAND_BLOCK)
+            .zip(keys.par_chunks(BAND_BLOCK))
+            .try_for_each(|(out, block)| {
+                cancel.check()?;
+                for (d, &k) in out.iter_mut().zip(block) {
+                    *d = self.distance(unpack(k));
+                }
+                Ok(())
+            })?;
+        Ok(distances)
+    }
+
     /// Signed distance (world, positive inside) of the object clipped to the world box:
     /// min(object, box), the box's own being the distance to its nearest face.
     fn distance(&self, p: [i64; 3]) -> Option<f64> {
@@ -400,7 +431,8 @@ fn reclassify(
     band: &[BandKey],
     offset: f64,
     inradius: f64,
-) -> Classification {
+    cancel: Cancel<'_>,
+) -> Result<Classification, Cancelled> {
     let layout = classification.layout().clone();
     let faces = layout.kind().faces();
     // Breadth-first dilation of the band by enough face steps to cover the offset.
@@ -424,15 +456,11 @@ fn reclassify(
         .into_keys()
         .filter(|&k| layout.contains(unpack(k)))
         .collect();
-    let classes: Vec<(usize, bool)> = cells
-        .par_iter()
-        .filter_map(|&k| {
-            let p = unpack(k);
-            let i = layout.index(p)?;
-            let d = estimator.distance(p)?;
-            Some((i, d + offset >= 0.0))
-        })
-        .collect();
+    let distances = estimator.distances(&cells, cancel)?;
+    let classes = cells.iter().zip(distances).filter_map(|(&k, d)| {
+        let i = layout.index(unpack(k))?;
+        Some((i, d? + offset >= 0.0))
+    });
     let mut flags: Vec<bool> = classification
         .flags()
         .iter()
@@ -441,7 +469,57 @@ fn reclassify(
     for (i, inside) in classes {
         flags[i] = inside;
     }
-    Classification::from_grid(
+    Ok(Classification::from_grid(
         LatticeGrid::from_vec(layout, flags).expect("same layout, same length"),
-    )
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::LatticeKind;
+    use crate::surface::MomentOperator;
+    use crate::volume::synthetic::{sample_on_lattice, SyntheticSpec};
+    use crate::volume::test_support::CancelAfter;
+
+    #[test]
+    fn a_cancelled_check_stops_the_build_and_a_silent_one_changes_nothing() {
+        let spec = SyntheticSpec::from_json(r#"{"kind": "sphere", "size": [40, 40, 40]}"#).unwrap();
+        let volume = sample_on_lattice(&spec, LatticeKind::Bcc, 1.0).unwrap();
+        let op = MomentOperator::for_lattice(&volume.lattice);
+        let source = EstimatorSource::Moments(&op);
+        for offset in [0.0, 1.7] {
+            let params = SurfaceParams {
+                iso: 0.5,
+                offset,
+                world_max: spec.world_max(),
+            };
+            let plain = Surface::build(&volume, &source, &params).unwrap();
+            let blocks = plain.band().len().div_ceil(BAND_BLOCK);
+            assert!(blocks >= 4, "{blocks} blocks");
+
+            let after = CancelAfter::new(3);
+            let keep_going = || after.keep_going();
+            let err = Surface::build_with(&volume, &source, &params, Cancel::new(&keep_going))
+                .unwrap_err();
+            assert!(matches!(err, SurfaceError::Cancelled(_)), "{err}");
+            // Blocks already started on other threads may ask once more each.
+            let calls = after.calls();
+            assert!(
+                (4..=4 + rayon::current_num_threads()).contains(&calls),
+                "{calls}"
+            );
+
+            let never = CancelAfter::new(usize::MAX);
+            let keep_going = || never.keep_going();
+            let checked =
+                Surface::build_with(&volume, &source, &params, Cancel::new(&keep_going)).unwrap();
+            assert_eq!(checked.band().keys(), plain.band().keys());
+            assert_eq!(checked.band().coefficients(), plain.band().coefficients());
+            assert_eq!(checked.fallback_cells, plain.fallback_cells);
+            assert_eq!(checked.reclassified, offset != 0.0);
+            // Once before the band, then once per block of every pass over band cells.
+            assert!(never.calls() > blocks, "{} calls", never.calls());
+        }
+    }
 }

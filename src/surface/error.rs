@@ -1,11 +1,14 @@
 use thiserror::Error;
 
 use crate::lattice::LatticeError;
+use crate::volume::Cancelled;
 
 #[derive(Debug, Error)]
 pub enum SurfaceError {
     #[error(transparent)]
     Lattice(#[from] LatticeError),
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
     #[error("iso value must be finite, got {0}")]
     BadIso(f64),
     #[error("surface offset must be finite, got {0}")]

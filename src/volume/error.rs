@@ -2,12 +2,16 @@ use thiserror::Error;
 
 use crate::lattice::LatticeError;
 
+use super::Cancelled;
+
 /// What can be wrong with a volume or its file. Messages say what was found and what was
 /// expected.
 #[derive(Debug, Error)]
 pub enum VolumeError {
     #[error(transparent)]
     Lattice(#[from] LatticeError),
+    #[error(transparent)]
+    Cancelled(#[from] Cancelled),
     #[error("{0}")]
     Invalid(String),
     /// A synthetic volume parameter out of range.

@@ -2,6 +2,7 @@
 //! lattice with a cubic B-spline. Depends on `lattice` only.
 
 pub mod bspline;
+mod cancel;
 mod cubic;
 mod error;
 mod field;
@@ -12,6 +13,9 @@ pub mod reconstruction;
 pub mod resample;
 pub mod synthetic;
 
+#[cfg(test)]
+pub(crate) use cancel::test_support;
+pub use cancel::{Cancel, Cancelled};
 pub use cubic::CubicVolume;
 pub use error::VolumeError;
 pub use field::{AnalyticScalarField, ScalarField};

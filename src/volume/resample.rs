@@ -10,7 +10,7 @@ use crate::lattice::{Lattice, LatticeGrid, LatticeKind, LatticeLayout};
 
 use super::bspline::{check_volume, evaluate_product_grid, BSpline, ProductGrid};
 use super::placement::{cube_side, place};
-use super::{CubicVolume, LatticeVolume, VolumeError};
+use super::{Cancel, CubicVolume, LatticeVolume, VolumeError};
 
 /// The most samples a resampling may produce (4 GiB of f32 values).
 pub const MAX_RESAMPLED_SAMPLES: usize = 1 << 30;
@@ -82,9 +82,21 @@ pub fn resample(
     density: f64,
     with_gradient: bool,
 ) -> Result<Resampled, VolumeError> {
+    resample_with(volume, kind, density, with_gradient, Cancel::NEVER)
+}
+
+/// `resample`, asking `cancel` once per z-slab of every coset's evaluation: a cancelled
+/// resampling ends with `VolumeError::Cancelled`.
+pub fn resample_with(
+    volume: &CubicVolume,
+    kind: LatticeKind,
+    density: f64,
+    with_gradient: bool,
+    cancel: Cancel<'_>,
+) -> Result<Resampled, VolumeError> {
     check_volume(volume)?;
     if coincides_with_input(kind, density, volume.spacing) {
-        return resample_coincident(volume, with_gradient);
+        return resample_coincident(volume, with_gradient, cancel);
     }
     let a = cube_side(kind, density, volume.spacing)?;
     let world_max = volume.world_max();
@@ -102,6 +114,7 @@ pub fn resample(
         &placement.lattice,
         &placement.layout,
         with_gradient,
+        cancel,
     )?;
     let peak_bytes = spline.bytes() + out.bytes();
     let volume = LatticeVolume {
@@ -121,6 +134,7 @@ pub fn resample(
 fn resample_coincident(
     volume: &CubicVolume,
     with_gradient: bool,
+    cancel: Cancel<'_>,
 ) -> Result<Resampled, VolumeError> {
     let copy = as_cc_lattice(volume)?;
     if !with_gradient {
@@ -133,7 +147,7 @@ fn resample_coincident(
         });
     }
     let spline = BSpline::interpolate(volume)?;
-    let out = evaluate_on_layout(&spline, &copy.lattice, copy.grid.layout(), true)?;
+    let out = evaluate_on_layout(&spline, &copy.lattice, copy.grid.layout(), true, cancel)?;
     let peak_bytes = spline.bytes() + out.bytes() + copy.grid.bytes();
     Ok(Resampled {
         volume: copy,
@@ -179,6 +193,7 @@ fn evaluate_on_layout(
     lattice: &Lattice,
     layout: &LatticeLayout,
     with_gradient: bool,
+    cancel: Cancel<'_>,
 ) -> Result<LayoutSamples, VolumeError> {
     let h = lattice.unit_length();
     let step = layout.kind().coset_stride() as f64 * h;
@@ -195,7 +210,7 @@ fn evaluate_on_layout(
         let grid = ProductGrid::new(spline, start, [step; 3], c.dims);
         working_bytes = working_bytes.max(grid.working_bytes(spline, with_gradient));
         let g = gradient.as_mut().map(|g| &mut g[c.base..c.base + n]);
-        evaluate_product_grid(spline, &grid, &mut values[c.base..c.base + n], g)?;
+        evaluate_product_grid(spline, &grid, &mut values[c.base..c.base + n], g, cancel)?;
     }
     let wrap = |len: usize| {
         VolumeError::Invalid(format!(
@@ -216,4 +231,45 @@ fn evaluate_on_layout(
         gradient,
         working_bytes,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::volume::test_support::CancelAfter;
+
+    fn ramp(dims: [usize; 3]) -> CubicVolume {
+        let data = (0..dims.iter().product::<usize>())
+            .map(|i| ((i * 37) % 101) as f32 / 101.0)
+            .collect();
+        CubicVolume::new(dims, [1.0, 1.0, 1.2], data)
+    }
+
+    #[test]
+    fn a_cancelled_check_stops_the_resampling_and_a_silent_one_changes_nothing() {
+        let v = ramp([20, 18, 16]);
+        for with_gradient in [false, true] {
+            let plain = resample(&v, LatticeKind::Fcc, 2.0, with_gradient).unwrap();
+            let after = CancelAfter::new(5);
+            let keep_going = || after.keep_going();
+            let cancel = Cancel::new(&keep_going);
+            let err = resample_with(&v, LatticeKind::Fcc, 2.0, with_gradient, cancel).unwrap_err();
+            assert!(matches!(err, VolumeError::Cancelled(_)), "{err}");
+            // Slabs already started on other threads may ask once more each.
+            let calls = after.calls();
+            assert!(
+                (6..=6 + rayon::current_num_threads()).contains(&calls),
+                "{calls}"
+            );
+
+            let never = CancelAfter::new(usize::MAX);
+            let keep_going = || never.keep_going();
+            let cancel = Cancel::new(&keep_going);
+            let checked = resample_with(&v, LatticeKind::Fcc, 2.0, with_gradient, cancel).unwrap();
+            assert_eq!(checked, plain);
+            // Once per input z-slice (16) and once per output z-slice, for each of four
+            // cosets.
+            assert!(never.calls() > 4 * 16, "{} calls", never.calls());
+        }
+    }
 }

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use super::kernel::pad_mirrored;
 use super::{BSpline, Tap};
-use crate::volume::VolumeError;
+use crate::volume::{Cancel, Cancelled, VolumeError};
 
 /// The output coordinates of a product grid, as taps per axis.
 #[derive(Debug, Clone, PartialEq)]
@@ -130,12 +130,14 @@ fn xy_pass(
 
 /// Evaluates `spline` at every point of `grid` into `values` (x fastest, `grid.len()`
 /// long) and, when given, its world-unit gradient into `gradient` (same length).
-/// Parallel over input slices for the X and Y passes, over output slices for the Z pass.
+/// Parallel over input slices for the X and Y passes, over output slices for the Z pass;
+/// `cancel` is asked once per slice.
 pub fn evaluate_product_grid(
     spline: &BSpline,
     grid: &ProductGrid,
     values: &mut [f32],
     gradient: Option<&mut [[f32; 3]]>,
+    cancel: Cancel<'_>,
 ) -> Result<(), VolumeError> {
     let n = grid.len();
     let lengths_ok = values.len() == n && gradient.as_ref().is_none_or(|g| g.len() == n);
@@ -156,29 +158,39 @@ pub fn evaluate_product_grid(
     let mut v = vec![0.0f32; slab * nz];
     match gradient {
         None => {
-            v.par_chunks_mut(slab)
-                .enumerate()
-                .for_each_init(Scratch::default, |s, (k, vk)| {
-                    xy_pass(spline, grid, k, s, vk, None)
-                });
+            v.par_chunks_mut(slab).enumerate().try_for_each_init(
+                Scratch::default,
+                |s, (k, vk)| {
+                    cancel.check()?;
+                    xy_pass(spline, grid, k, s, vk, None);
+                    Ok::<(), Cancelled>(())
+                },
+            )?;
             values
                 .par_chunks_mut(slab)
                 .zip(&grid.taps[2])
-                .for_each(|(out, t)| combine4(out, rows(&v, t, slab), t.w));
+                .try_for_each(|(out, t)| {
+                    cancel.check()?;
+                    combine4(out, rows(&v, t, slab), t.w);
+                    Ok::<(), Cancelled>(())
+                })?;
         }
         Some(gradient) => {
             let mut g = vec![0.0f32; 2 * slab * nz];
             v.par_chunks_mut(slab)
                 .zip(g.par_chunks_mut(2 * slab))
                 .enumerate()
-                .for_each_init(Scratch::default, |s, (k, (vk, gk))| {
-                    xy_pass(spline, grid, k, s, vk, Some(gk))
-                });
+                .try_for_each_init(Scratch::default, |s, (k, (vk, gk))| {
+                    cancel.check()?;
+                    xy_pass(spline, grid, k, s, vk, Some(gk));
+                    Ok::<(), Cancelled>(())
+                })?;
             values
                 .par_chunks_mut(slab)
                 .zip(gradient.par_chunks_mut(slab))
                 .zip(&grid.taps[2])
-                .for_each_init(Scratch::default, |s, ((out, grad), t)| {
+                .try_for_each_init(Scratch::default, |s, ((out, grad), t)| {
+                    cancel.check()?;
                     combine4(out, rows(&v, t, slab), t.w);
                     for buf in [&mut s.a, &mut s.b, &mut s.c] {
                         buf.resize(slab, 0.0);
@@ -191,7 +203,8 @@ pub fn evaluate_product_grid(
                     for (o, ((x, y), z)) in grad.iter_mut().zip(s.a.iter().zip(&s.b).zip(&s.c)) {
                         *o = [*x, *y, *z];
                     }
-                });
+                    Ok::<(), Cancelled>(())
+                })?;
         }
     }
     Ok(())

@@ -5,7 +5,7 @@
 
 use crate::lattice::Coset;
 use crate::volume::ingest::first_non_finite;
-use crate::volume::{LatticeVolume, VolumeError};
+use crate::volume::{Cancel, LatticeVolume, VolumeError};
 
 use super::block_jacobi::BlockJacobi;
 use super::cg::conjugate_gradients;
@@ -53,8 +53,13 @@ pub(super) struct Solved {
     pub report: SolveReport,
 }
 
-/// The coefficients of the spline through every sample of `volume`.
-pub(super) fn solve(volume: &LatticeVolume, options: SolveOptions) -> Result<Solved, VolumeError> {
+/// The coefficients of the spline through every sample of `volume`; `cancel` is asked
+/// once per conjugate-gradient iteration.
+pub(super) fn solve(
+    volume: &LatticeVolume,
+    options: SolveOptions,
+    cancel: Cancel<'_>,
+) -> Result<Solved, VolumeError> {
     if !(options.tolerance.is_finite() && options.tolerance >= 0.0) {
         return Err(VolumeError::Invalid(format!(
             "the solver tolerance must be a finite number ≥ 0, got {}",
@@ -100,7 +105,8 @@ pub(super) fn solve(volume: &LatticeVolume, options: SolveOptions) -> Result<Sol
         &mut x,
         target,
         options.max_iterations,
-    );
+        cancel,
+    )?;
     for (c, p) in &cosets {
         for (at, from) in inside_rows(c.dims) {
             let row = &x[c.base + from..c.base + from + c.dims[0]];

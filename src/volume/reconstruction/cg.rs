@@ -4,6 +4,8 @@
 
 use rayon::prelude::*;
 
+use crate::volume::{Cancel, Cancelled};
+
 /// Elements per parallel chunk of the vector operations.
 const CHUNK: usize = 1 << 14;
 
@@ -25,7 +27,8 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// Solves A·x = b from the initial x given until ‖b − A·x‖ ≤ `target` (Euclidean) or
 /// after `max_iterations`; `apply(v, out)` writes A·v into out and `precondition(r, z)`
-/// writes M⁻¹·r into z, M symmetric positive definite.
+/// writes M⁻¹·r into z, M symmetric positive definite. `cancel` is asked once per
+/// iteration.
 pub(super) fn conjugate_gradients(
     mut apply: impl FnMut(&[f64], &mut [f64]),
     precondition: impl Fn(&[f64], &mut [f64]),
@@ -33,7 +36,8 @@ pub(super) fn conjugate_gradients(
     x: &mut [f64],
     target: f64,
     max_iterations: usize,
-) -> CgOutcome {
+    cancel: Cancel<'_>,
+) -> Result<CgOutcome, Cancelled> {
     let n = b.len();
     let mut r = vec![0.0; n];
     apply(x, &mut r);
@@ -46,6 +50,7 @@ pub(super) fn conjugate_gradients(
     let mut rz = dot(&r, &z);
     let mut iterations = 0;
     while iterations < max_iterations && rr.sqrt() > target {
+        cancel.check()?;
         apply(&p, &mut ap);
         let pap = dot(&p, &ap);
         // A positive definite operator keeps p·A·p > 0 while p ≠ 0; anything else is the
@@ -79,15 +84,16 @@ pub(super) fn conjugate_gradients(
             .for_each(|(p, z)| p.iter_mut().zip(z).for_each(|(p, z)| *p = z + beta * *p));
         iterations += 1;
     }
-    CgOutcome {
+    Ok(CgOutcome {
         iterations,
         residual: rr.sqrt(),
-    }
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::volume::test_support::CancelAfter;
 
     /// The 1-D Laplacian plus a shift: tridiagonal SPD with condition about 4/shift.
     fn laplacian(shift: f64) -> impl FnMut(&[f64], &mut [f64]) {
@@ -116,7 +122,9 @@ mod tests {
             &mut x,
             target,
             1000,
-        );
+            Cancel::NEVER,
+        )
+        .unwrap();
         assert!(out.residual <= target, "{out:?}");
         // Condition number ~400, so about √400·ln(2/1e-10)/2 ≈ 240 at most: measured 190.
         assert!(out.iterations <= 240, "{out:?}");
@@ -151,10 +159,11 @@ mod tests {
                 .zip(&d)
                 .for_each(|((z, r), d)| *z = r / d);
         };
-        let out = conjugate_gradients(apply, exact, &b, &mut x, target, 50);
+        let out = conjugate_gradients(apply, exact, &b, &mut x, target, 50, Cancel::NEVER).unwrap();
         assert_eq!(out.iterations, 1, "{out:?}");
         let mut x = vec![0.0; n];
-        let out = conjugate_gradients(apply, |r, z| z.copy_from_slice(r), &b, &mut x, target, 50);
+        let copy = |r: &[f64], z: &mut [f64]| z.copy_from_slice(r);
+        let out = conjugate_gradients(apply, copy, &b, &mut x, target, 50, Cancel::NEVER).unwrap();
         assert_eq!(out.iterations, 50, "{out:?}");
     }
 
@@ -170,7 +179,9 @@ mod tests {
             &mut x,
             1e-12,
             5,
-        );
+            Cancel::NEVER,
+        )
+        .unwrap();
         assert_eq!(out.iterations, 5);
         assert!(out.residual > 1e-12);
         // A start that solves the system exactly takes no iteration, even at target 0.
@@ -182,8 +193,32 @@ mod tests {
             &mut x,
             0.0,
             5,
-        );
+            Cancel::NEVER,
+        )
+        .unwrap();
         assert_eq!((out.iterations, out.residual), (0, 0.0));
         assert!(x.iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn a_cancelled_check_stops_the_solve_between_iterations() {
+        let n = 300;
+        let b = vec![1.0; n];
+        let solve = |cancel: Cancel<'_>| {
+            let mut x = vec![0.0; n];
+            let copy = |r: &[f64], z: &mut [f64]| z.copy_from_slice(r);
+            conjugate_gradients(laplacian(1e-4), copy, &b, &mut x, 1e-12, 40, cancel)
+                .map(|out| (out, x))
+        };
+        let after = CancelAfter::new(7);
+        let keep_going = || after.keep_going();
+        assert_eq!(solve(Cancel::new(&keep_going)), Err(Cancelled));
+        // Asked once per iteration: seven ran, the eighth was refused.
+        assert_eq!(after.calls(), 8);
+        let never = CancelAfter::new(usize::MAX);
+        let keep_going = || never.keep_going();
+        let checked = solve(Cancel::new(&keep_going)).unwrap();
+        assert_eq!(checked, solve(Cancel::NEVER).unwrap());
+        assert_eq!(never.calls(), 40);
     }
 }

@@ -1,7 +1,7 @@
 //! The coset-sum interpolating cubic B-spline of a lattice volume (see the module notes).
 
 use crate::lattice::{Lattice, LatticeLayout};
-use crate::volume::{LatticeVolume, VolumeError};
+use crate::volume::{Cancel, LatticeVolume, VolumeError};
 
 use super::axis::AxisTaps;
 use super::build::{solve, SolveOptions, SolveReport};
@@ -37,16 +37,18 @@ pub struct LatticeSpline {
 impl LatticeSpline {
     /// The spline through every sample of `volume`, solved with the default options.
     pub fn interpolate(volume: &LatticeVolume) -> Result<LatticeSpline, VolumeError> {
-        LatticeSpline::interpolate_with(volume, SolveOptions::default())
+        LatticeSpline::interpolate_with(volume, SolveOptions::default(), Cancel::NEVER)
     }
 
     /// The spline through every sample of `volume` (samples must be finite), solved by
-    /// conjugate gradients as `options` say.
+    /// conjugate gradients as `options` say, asking `cancel` once per iteration (a
+    /// cancelled solve ends with `VolumeError::Cancelled`).
     pub fn interpolate_with(
         volume: &LatticeVolume,
         options: SolveOptions,
+        cancel: Cancel<'_>,
     ) -> Result<LatticeSpline, VolumeError> {
-        let solved = solve(volume, options)?;
+        let solved = solve(volume, options, cancel)?;
         let layout = volume.grid.layout().clone();
         let lo = layout.lo();
         let mut lines = [[(0.0, 0); 2]; 3];
@@ -158,6 +160,7 @@ mod tests {
     use super::*;
     use crate::lattice::{LatticeGrid, LatticeKind};
     use crate::volume::bspline::BSpline;
+    use crate::volume::test_support::CancelAfter;
     use crate::volume::CubicVolume;
 
     /// A box of `cubes` cube sides per axis (lattice units: cubes × stride), cube side
@@ -410,7 +413,7 @@ mod tests {
             tolerance: f64::NAN,
             max_iterations: 10,
         };
-        let err = LatticeSpline::interpolate_with(&v, bad).unwrap_err();
+        let err = LatticeSpline::interpolate_with(&v, bad, Cancel::NEVER).unwrap_err();
         assert!(err.to_string().contains("tolerance"), "{err}");
     }
 
@@ -434,5 +437,25 @@ mod tests {
                 .sum();
             assert_eq!(s.bytes(), 4 * padded);
         }
+    }
+
+    #[test]
+    fn a_cancelled_check_stops_the_solve_and_a_silent_one_changes_nothing() {
+        let v = volume(LatticeKind::Fcc, 1.0, [0.0; 3], [0; 3], [12; 3], smooth);
+        let options = SolveOptions::default();
+        let after = CancelAfter::new(3);
+        let keep_going = || after.keep_going();
+        let err =
+            LatticeSpline::interpolate_with(&v, options, Cancel::new(&keep_going)).unwrap_err();
+        assert!(matches!(err, VolumeError::Cancelled(_)), "{err}");
+        assert_eq!(after.calls(), 4);
+        let never = CancelAfter::new(usize::MAX);
+        let keep_going = || never.keep_going();
+        let checked = LatticeSpline::interpolate_with(&v, options, Cancel::new(&keep_going));
+        let plain = LatticeSpline::interpolate_with(&v, options, Cancel::NEVER).unwrap();
+        let checked = checked.unwrap();
+        assert_eq!(checked.coefficients(), plain.coefficients());
+        assert_eq!(checked.report(), plain.report());
+        assert_eq!(never.calls(), plain.report().iterations);
     }
 }
