@@ -25,6 +25,20 @@ pub struct Metrics {
     refused_total: AtomicU64,
     /// Jobs refused since the queue last had room; 0 when it has room.
     refused_in_overload: AtomicU64,
+    /// Uploads being decoded now, and the most at once since the start.
+    decodes: AtomicU64,
+    decodes_peak: AtomicU64,
+}
+
+/// An upload being decoded, counted in the decode gauges until dropped.
+pub struct Decoding<'a> {
+    metrics: &'a Metrics,
+}
+
+impl Drop for Decoding<'_> {
+    fn drop(&mut self) {
+        self.metrics.decodes.fetch_sub(1, Ordering::Relaxed);
+    }
 }
 
 /// The gauges read when the metrics are asked for.
@@ -50,6 +64,13 @@ impl Metrics {
                 "the job queue is full: new jobs get 503 queue_full until it has room"
             );
         }
+    }
+
+    /// An upload starts decoding; it counts until the guard is dropped.
+    pub fn decoding(&self) -> Decoding<'_> {
+        let now = self.decodes.fetch_add(1, Ordering::Relaxed) + 1;
+        self.decodes_peak.fetch_max(now, Ordering::Relaxed);
+        Decoding { metrics: self }
     }
 
     /// A job was queued: an overload, if there was one, has ended.
@@ -137,6 +158,26 @@ impl Metrics {
         let _ = writeln!(out, "latticeray_cache_bytes {}", s.cache_bytes);
         let _ = writeln!(out, "# TYPE latticeray_cache_entries gauge");
         let _ = writeln!(out, "latticeray_cache_entries {}", s.cache_entries);
+        let _ = writeln!(
+            out,
+            "# HELP latticeray_decodes_in_progress Uploads being decoded now."
+        );
+        let _ = writeln!(out, "# TYPE latticeray_decodes_in_progress gauge");
+        let _ = writeln!(
+            out,
+            "latticeray_decodes_in_progress {}",
+            self.decodes.load(Ordering::Relaxed)
+        );
+        let _ = writeln!(
+            out,
+            "# HELP latticeray_decodes_peak The most uploads decoded at once since the start."
+        );
+        let _ = writeln!(out, "# TYPE latticeray_decodes_peak gauge");
+        let _ = writeln!(
+            out,
+            "latticeray_decodes_peak {}",
+            self.decodes_peak.load(Ordering::Relaxed)
+        );
         out
     }
 }

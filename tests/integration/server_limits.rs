@@ -68,3 +68,44 @@ fn server_gzip_bombs_stop_at_the_decoded_size_limit() {
     let bound = before + 2 * (LIMIT * 4 / 1024) + 64 * 1024;
     assert!(peak < bound, "peak RSS {peak} KiB, bound {bound} KiB");
 }
+
+/// The most uploads decoded at once since the server started, from /metrics.
+fn decodes_peak(addr: std::net::SocketAddr) -> u64 {
+    let text = String::from_utf8(get(addr, "/metrics").body).expect("utf-8");
+    text.lines()
+        .find_map(|l| l.strip_prefix("latticeray_decodes_peak "))
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no latticeray_decodes_peak in {text}"))
+}
+
+#[test]
+fn server_concurrent_decodes_are_capped() {
+    // Two valid .nii.gz of 13·10⁶ zero samples each (different, so neither is a replay of
+    // the other): small bodies that take a while to decode and store.
+    let uploads: Vec<Vec<u8>> = [200, 201]
+        .map(|nz| gzip_bomb([256, 256, nz], 256 * 256 * nz))
+        .into();
+    // At a cap of 2 the gauge sees both at once, so at 1 it would see it too.
+    for cap in [1, 2] {
+        let server =
+            TestServer::start(&format!("decode-cap-{cap}"), |c| c.concurrent_decodes = cap);
+        let addr = server.addr;
+        let t = Instant::now();
+        std::thread::scope(|s| {
+            let sent: Vec<_> = uploads
+                .iter()
+                .map(|body| s.spawn(move || request(addr, "POST", "/v1/volumes", &[], body)))
+                .collect();
+            for r in sent {
+                let r = r.join().expect("upload");
+                assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
+            }
+        });
+        let peak = decodes_peak(addr);
+        println!(
+            "--concurrent-decodes {cap}: two uploads in {} ms, at most {peak} decoding at once",
+            t.elapsed().as_millis()
+        );
+        assert_eq!(peak, cap as u64);
+    }
+}

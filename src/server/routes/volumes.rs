@@ -170,7 +170,11 @@ pub async fn upload_volume(
         .acquire()
         .await
         .map_err(|e| ApiError::internal(format!("the decode limiter is closed: {e}")))?;
-    let view = blocking(&state, move |s| store_upload(s, spooled, raw)).await?;
+    let view = blocking(&state, move |s| {
+        let _counted = s.metrics.decoding();
+        store_upload(s, spooled, raw)
+    })
+    .await?;
     Ok(created(view))
 }
 
