@@ -159,3 +159,104 @@ fn server_overload_logs_one_warning() {
     assert!(warnings[0].contains("queue is full"), "{}", warnings[0]);
     assert!(errors.is_empty(), "{errors:#?}");
 }
+
+/// Uploads a 96³ f32 volume of scattered values: its iso-surface at 0.5 runs through
+/// nearly every cell, so the surface band is the whole lattice.
+fn upload_rough(addr: std::net::SocketAddr) -> String {
+    let n = 96usize;
+    let mut bytes = Vec::with_capacity(n * n * n * 4);
+    for i in 0..n * n * n {
+        let v = ((i as u64).wrapping_mul(2_654_435_761) % 1000) as f32 / 1000.0;
+        bytes.extend_from_slice(&v.to_le_bytes());
+    }
+    let r = request(
+        addr,
+        "POST",
+        "/v1/volumes?dims=96,96,96&dtype=f32&spacing=1,1,1&endian=little",
+        &[("Content-Type", "application/octet-stream")],
+        &bytes,
+    );
+    assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
+    r.json()["id"].as_str().expect("id").to_string()
+}
+
+/// Cancels `job` once it has been in the stage that starts at progress `mark` for
+/// `into_stage`, and returns the time from the DELETE until the only worker has run the
+/// next job; the cancelled job never reaches the next stage's mark.
+fn cancel_in_stage(
+    addr: std::net::SocketAddr,
+    job: &str,
+    mark: f64,
+    into_stage: Duration,
+) -> Duration {
+    let mut last = wait_for(addr, job, |s| s == "running");
+    let start = Instant::now();
+    while last["progress"].as_f64().unwrap_or(0.0) < mark {
+        assert_eq!(last["status"], "running", "{last}");
+        assert!(start.elapsed() < Duration::from_secs(120), "{last}");
+        std::thread::sleep(Duration::from_millis(5));
+        last = get(addr, &format!("/v1/jobs/{job}")).json();
+    }
+    std::thread::sleep(into_stage);
+    let before = get(addr, &format!("/v1/jobs/{job}")).json();
+    assert_eq!(
+        before["status"], "running",
+        "the stage ended too soon: {before}"
+    );
+    assert_eq!(before["progress"].as_f64(), Some(mark), "{before}");
+    let cancelled_at = Instant::now();
+    let r = request(addr, "DELETE", &format!("/v1/jobs/{job}"), &[], b"");
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    let next = submit(addr, &tiny_scene());
+    let done = wait_finished(addr, &next);
+    let latency = cancelled_at.elapsed();
+    assert_eq!(done["status"], "succeeded", "{done}");
+    let view = get(addr, &format!("/v1/jobs/{job}")).json();
+    assert_eq!(view["status"], "canceled", "{view}");
+    let after = view["progress"].as_f64().unwrap_or(1.0);
+    assert!(after < mark + 0.2, "went on past the stage: {view}");
+    latency
+}
+
+#[test]
+fn server_cancel_mid_resample_surface_or_solve_frees_the_worker_within_a_second() {
+    let server = TestServer::start("cancel-stages", |c| c.concurrent_jobs = 1);
+    let addr = server.addr;
+    let rough = upload_rough(addr);
+    let on_rough = |density: f64, estimator: &str| {
+        let mut s = scene(json!(rough), [200.0, 150.0, 120.0], 16, 16);
+        s["lattice"] = json!({"kind": "fcc", "density": density});
+        s["surface"] = json!({"estimator": estimator});
+        s["iso"] = json!(0.5);
+        s["camera"]["target"] = json!([47.5, 47.5, 47.5]);
+        s
+    };
+    // Resampling 96³ onto FCC at density 32 (2.8·10⁷ samples).
+    let resampling = submit(addr, &on_rough(32.0, "moments"));
+    let resample = cancel_in_stage(addr, &resampling, 0.0, Duration::from_millis(150));
+    // The gradient estimator over a band of 1.8·10⁶ cells (FCC at density 2).
+    let estimating = submit(addr, &on_rough(2.0, "gradient"));
+    let surface = cancel_in_stage(addr, &estimating, 0.2, Duration::from_millis(300));
+    // The lattice spline's conjugate-gradient solve of a synthetic volume on FCC.
+    let mut s = scene(
+        json!({"synthetic": {"kind": "sphere", "size": [64, 64, 64]}}),
+        [150.0, 120.0, 100.0],
+        16,
+        16,
+    );
+    s["lattice"] = json!({"kind": "fcc", "density": 1.0});
+    s["surface"] = json!({"estimator": "gradient"});
+    let solving = submit(addr, &s);
+    let solve = cancel_in_stage(addr, &solving, 0.2, Duration::from_millis(300));
+    for (stage, latency) in [
+        ("resample", resample),
+        ("surface", surface),
+        ("solve", solve),
+    ] {
+        println!(
+            "cancel in {stage}: the next job done {} ms after the DELETE",
+            latency.as_millis()
+        );
+        assert!(latency < Duration::from_secs(1), "{stage}: {latency:?}");
+    }
+}
