@@ -231,9 +231,9 @@ fn server_cancel_mid_resample_surface_or_solve_frees_the_worker_within_a_second(
         s["camera"]["target"] = json!([47.5, 47.5, 47.5]);
         s
     };
-    // Resampling 96³ onto FCC at density 32 (2.8·10⁷ samples).
-    let resampling = submit(addr, &on_rough(32.0, "moments"));
-    let resample = cancel_in_stage(addr, &resampling, 0.0, Duration::from_millis(150));
+    // Resampling 96³ onto FCC at density 64 (5.7·10⁷ samples).
+    let resampling = submit(addr, &on_rough(64.0, "moments"));
+    let resample = cancel_in_stage(addr, &resampling, 0.0, Duration::from_millis(30));
     // The gradient estimator over a band of 1.8·10⁶ cells (FCC at density 2).
     let estimating = submit(addr, &on_rough(2.0, "gradient"));
     let surface = cancel_in_stage(addr, &estimating, 0.2, Duration::from_millis(300));
