@@ -7,7 +7,7 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use latticeray::lattice::LatticeKind;
 use latticeray::volume::reconstruction::{BoxFilter, BoxSpline, LatticeSpline, SolveOptions};
 use latticeray::volume::synthetic::{sample_on_lattice, Shape, SyntheticSpec};
-use latticeray::volume::{LatticeVolume, ScalarField};
+use latticeray::volume::{Cancel, LatticeVolume, ScalarField};
 
 /// Points spread over [0, 40]³ (an additive recurrence, the same for every field).
 fn points(count: usize) -> Vec<[f64; 3]> {
@@ -51,7 +51,7 @@ fn bench_reconstruction(c: &mut Criterion) {
         max_iterations: 4000,
     };
     for (name, v) in [("coset_bspline bcc", &bcc), ("coset_bspline fcc", &fcc)] {
-        let s = LatticeSpline::interpolate_with(v, render_solve).unwrap();
+        let s = LatticeSpline::interpolate_with(v, render_solve, Cancel::NEVER).unwrap();
         println!(
             "{name}: {} taps per evaluation, {:?}",
             s.taps_per_evaluation(),

@@ -5,7 +5,7 @@
 
 use crate::lattice::Coset;
 use crate::volume::ingest::first_non_finite;
-use crate::volume::{LatticeVolume, VolumeError};
+use crate::volume::{Cancel, LatticeVolume, VolumeError};
 
 use super::block_jacobi::BlockJacobi;
 use super::cg::{conjugate_gradients, CgOutcome};
@@ -95,8 +95,13 @@ pub(super) struct Solved {
     pub report: SolveReport,
 }
 
-/// The coefficients of the spline through every sample of `volume`.
-pub(super) fn solve(volume: &LatticeVolume, options: SolveOptions) -> Result<Solved, VolumeError> {
+/// The coefficients of the spline through every sample of `volume`; `cancel` is asked
+/// once per conjugate-gradient iteration.
+pub(super) fn solve(
+    volume: &LatticeVolume,
+    options: SolveOptions,
+    cancel: Cancel<'_>,
+) -> Result<Solved, VolumeError> {
     options.check()?;
     check_samples(volume)?;
     let layout = volume.grid.layout();
@@ -137,7 +142,8 @@ pub(super) fn solve(volume: &LatticeVolume, options: SolveOptions) -> Result<Sol
         &mut x,
         target,
         options.max_iterations,
-    );
+        cancel,
+    )?;
     for (c, p) in &cosets {
         for (at, from) in inside_rows(c.dims) {
             let row = &x[c.base + from..c.base + from + c.dims[0]];

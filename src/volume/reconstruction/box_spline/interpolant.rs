@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use crate::lattice::{Lattice, LatticeLayout};
-use crate::volume::{LatticeVolume, VolumeError};
+use crate::volume::{Cancel, LatticeVolume, VolumeError};
 
 use super::super::build::{check_samples, SolveOptions, SolveReport};
 use super::super::cg::conjugate_gradients;
@@ -73,6 +73,17 @@ impl BoxSpline {
         filter: BoxFilter,
         options: SolveOptions,
     ) -> Result<BoxSpline, VolumeError> {
+        BoxSpline::interpolate_with(volume, filter, options, Cancel::NEVER)
+    }
+
+    /// `interpolate`, asking `cancel` once per conjugate-gradient iteration (a cancelled
+    /// solve ends with `VolumeError::Cancelled`).
+    pub fn interpolate_with(
+        volume: &LatticeVolume,
+        filter: BoxFilter,
+        options: SolveOptions,
+        cancel: Cancel<'_>,
+    ) -> Result<BoxSpline, VolumeError> {
         if volume.lattice.kind != filter.lattice() {
             return Err(VolumeError::Invalid(format!(
                 "the {filter:?} box spline is for {} volumes, got a {} volume",
@@ -103,7 +114,8 @@ impl BoxSpline {
             &mut x,
             target,
             options.max_iterations,
-        );
+            cancel,
+        )?;
         let coefficients: Vec<f32> = x.iter().map(|&v| v as f32).collect();
         let stored: Vec<f64> = coefficients.iter().map(|&v| v as f64).collect();
         let mut fitted = vec![0.0; samples.len()];
