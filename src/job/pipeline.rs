@@ -98,7 +98,7 @@ fn lattice_field(
     }
     Ok(match (volume.as_cubic(), filter.box_filter()) {
         // CC samples with the same B-spline as a cubic file of them, so both render alike.
-        (Some(cubic), _) => Arc::new(BSpline::interpolate(&cubic)?),
+        (Some(cubic), _) => Arc::new(BSpline::interpolate_with(&cubic, cancel)?),
         (None, Some(b)) => Arc::new(BoxSpline::interpolate_with(volume, b, BOX_SOLVE, cancel)?),
         (None, None) => Arc::new(LatticeSpline::interpolate_with(
             volume,
@@ -145,7 +145,7 @@ pub fn build_surface(
                 // A cubic input keeps its own reconstruction; every other volume is its lattice
                 // samples, reconstructed on that lattice.
                 let field: Arc<dyn ScalarField> = match input {
-                    VolumeInput::Cubic(v) => Arc::new(BSpline::interpolate(v)?),
+                    VolumeInput::Cubic(v) => Arc::new(BSpline::interpolate_with(v, cancel)?),
                     _ => lattice_field(volume, scene, cancel)?,
                 };
                 let gradient = EstimatorSource::Gradient(&*field);

@@ -19,7 +19,7 @@ pub use kernel::{derivative_weights, locate, mirror, weights, Tap};
 pub use prefilter::POLE;
 pub use separable::{evaluate_product_grid, ProductGrid};
 
-use super::{CubicVolume, VolumeError};
+use super::{Cancel, CubicVolume, VolumeError};
 
 /// Interpolating cubic B-spline coefficients of a volume, with its grid geometry.
 #[derive(Debug, Clone, PartialEq)]
@@ -62,9 +62,17 @@ pub fn check_volume(volume: &CubicVolume) -> Result<(), VolumeError> {
 impl BSpline {
     /// The spline through every sample of `volume` (checked with `check_volume`).
     pub fn interpolate(volume: &CubicVolume) -> Result<BSpline, VolumeError> {
+        BSpline::interpolate_with(volume, Cancel::NEVER)
+    }
+
+    /// `interpolate`, asking `cancel` between the prefilter's passes.
+    pub fn interpolate_with(
+        volume: &CubicVolume,
+        cancel: Cancel<'_>,
+    ) -> Result<BSpline, VolumeError> {
         check_volume(volume)?;
         let mut coefficients = volume.data.clone();
-        prefilter::prefilter(&mut coefficients, volume.dims);
+        prefilter::prefilter(&mut coefficients, volume.dims, cancel)?;
         Ok(BSpline {
             dims: volume.dims,
             spacing: volume.spacing,
@@ -181,6 +189,24 @@ mod tests {
             }
         }
         CubicVolume::new(dims, spacing, data)
+    }
+
+    #[test]
+    fn a_cancelled_check_stops_the_prefilter_and_a_silent_one_changes_nothing() {
+        let v = volume([9, 8, 7], [1.0; 3], |w| {
+            (w[0] * 0.3).sin() + w[1] * w[2] * 0.01
+        });
+        let calls = std::sync::atomic::AtomicUsize::new(0);
+        let second_pass_cancels = || calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed) < 1;
+        let err = BSpline::interpolate_with(&v, Cancel::new(&second_pass_cancels)).unwrap_err();
+        assert!(matches!(err, VolumeError::Cancelled(_)), "{err:?}");
+        assert_eq!(calls.into_inner(), 2);
+        let always = || true;
+        let checked = BSpline::interpolate_with(&v, Cancel::new(&always)).unwrap();
+        assert_eq!(
+            checked.coefficients,
+            BSpline::interpolate(&v).unwrap().coefficients
+        );
     }
 
     #[test]

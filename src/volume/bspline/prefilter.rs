@@ -10,6 +10,8 @@
 
 use rayon::prelude::*;
 
+use crate::volume::{Cancel, Cancelled};
+
 /// z = √3 − 2, the pole of the cubic B-spline's inverse filter 6 / (z⁻¹ + 4 + z).
 pub const POLE: f64 = -0.267_949_192_431_122_7;
 /// (1 − z)(1 − 1/z) = 6: the gain that makes the filter's DC response 1.
@@ -118,13 +120,17 @@ fn filter_slab_along_x(slab: &mut [f32], nx: usize, scratch: &mut Scratch) {
 }
 
 /// Turns samples (x fastest, dims all ≥ 1, len = nx·ny·nz) into interpolating cubic
-/// B-spline coefficients in place: x, then y, then z, each pass parallel over its lines.
-pub fn prefilter(data: &mut [f32], dims: [usize; 3]) {
+/// B-spline coefficients in place: x, then y, then z, each pass parallel over its lines,
+/// asking `cancel` before each of the three passes (a pass over a large
+/// volume is a fraction of a second); a cancelled prefilter leaves `data` half filtered.
+pub fn prefilter(data: &mut [f32], dims: [usize; 3], cancel: Cancel<'_>) -> Result<(), Cancelled> {
     let [nx, ny, _] = dims;
+    cancel.check()?;
     if nx > 1 {
         data.par_chunks_mut(nx * ny)
             .for_each_init(Scratch::default, |s, slab| filter_slab_along_x(slab, nx, s));
     }
+    cancel.check()?;
     if ny > 1 {
         // One z-slab holds ny rows: filter along them, vectorised over x.
         data.par_chunks_mut(nx * ny)
@@ -133,6 +139,7 @@ pub fn prefilter(data: &mut [f32], dims: [usize; 3]) {
                 filter_rows(&mut rows, s);
             });
     }
+    cancel.check()?;
     if dims[2] > 1 {
         // Row r = k·ny + j: gather the rows of each j (all k) into one group.
         let mut groups: Vec<Vec<&mut [f32]>> = (0..ny).map(|_| Vec::new()).collect();
@@ -143,6 +150,7 @@ pub fn prefilter(data: &mut [f32], dims: [usize; 3]) {
             .par_iter_mut()
             .for_each_init(Scratch::default, |s, rows| filter_rows(rows, s));
     }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -174,7 +182,7 @@ mod tests {
                 .map(|i| ((i * 7919) % 13) as f32 - 6.0 + 0.1 * i as f32)
                 .collect();
             let mut c = samples.clone();
-            prefilter(&mut c, [n, 1, 1]);
+            prefilter(&mut c, [n, 1, 1], Cancel::NEVER).unwrap();
             for (i, s) in samples.iter().enumerate() {
                 let v = at_sample(&c, i);
                 assert!((v - *s as f64).abs() < 1e-5, "n {n}, i {i}: {v} vs {s}");
@@ -187,10 +195,10 @@ mod tests {
         // The same line along x, y or z gives the same coefficients.
         let line: Vec<f32> = (0..9).map(|i| (i as f32 * 0.7).sin()).collect();
         let mut cx = line.clone();
-        prefilter(&mut cx, [9, 1, 1]);
+        prefilter(&mut cx, [9, 1, 1], Cancel::NEVER).unwrap();
         for dims in [[1, 9, 1], [1, 1, 9]] {
             let mut c = line.clone();
-            prefilter(&mut c, dims);
+            prefilter(&mut c, dims, Cancel::NEVER).unwrap();
             for (a, b) in c.iter().zip(&cx) {
                 assert!((a - b).abs() < 1e-7);
             }
@@ -200,7 +208,7 @@ mod tests {
     #[test]
     fn a_constant_stays_constant() {
         let mut c = vec![2.5f32; 5 * 4 * 3];
-        prefilter(&mut c, [5, 4, 3]);
+        prefilter(&mut c, [5, 4, 3], Cancel::NEVER).unwrap();
         assert!(c.iter().all(|v| (v - 2.5).abs() < 1e-6));
     }
 }
