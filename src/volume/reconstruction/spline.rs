@@ -156,7 +156,9 @@ impl LatticeSpline {
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_support::{depth_in_box, point_inside, volume, Rng};
+    use super::super::test_support::{
+        depth_in_box, point_inside, volume, worst_gradient_error, Rng,
+    };
     use super::*;
     use crate::lattice::{LatticeGrid, LatticeKind};
     use crate::volume::bspline::BSpline;
@@ -286,22 +288,9 @@ mod tests {
         ] {
             let v = box_volume(kind, 8, smooth);
             let s = LatticeSpline::interpolate(&v).unwrap();
-            let mut rng = Rng(5);
-            let h = 1e-4;
-            let mut worst = 0.0f64;
             // Points up to a cube side outside the box too: the ghosts' region.
-            for _ in 0..2000 {
-                let w = point_inside(&mut rng, &v, -1.0);
-                let (value, g) = s.value_and_gradient(w);
-                assert_eq!(value, s.value(w));
-                for a in 0..3 {
-                    let (mut p, mut m) = (w, w);
-                    p[a] += h;
-                    m[a] -= h;
-                    let fd = (s.value(p) - s.value(m)) / (2.0 * h);
-                    worst = worst.max((g[a] - fd).abs());
-                }
-            }
+            let worst =
+                worst_gradient_error(&v, |w| s.value(w), |w| s.value_and_gradient(w), 1e-4, false);
             assert!(worst <= bound, "{kind:?}: {worst}");
         }
     }

@@ -51,3 +51,35 @@ pub fn depth_in_box(v: &LatticeVolume, w: [f64; 3]) -> f64 {
     let hi = v.lattice.point_to_world(v.grid.layout().hi());
     (0..3).fold(f64::INFINITY, |d, a| d.min(w[a] - lo[a]).min(hi[a] - w[a])) / v.lattice.spacing()
 }
+
+/// The largest |gradient − central difference (step `h`)| of a reconstruction over 2000
+/// seeded points up to a cube side outside the volume's box, checking on the way that
+/// `value_and_gradient` gives `value`'s value. With `skip_kinks`, an axis where the
+/// central difference disagrees with the forward one (a gradient that jumps between the
+/// two points, as a piecewise-linear spline's does) is left out.
+pub fn worst_gradient_error(
+    v: &LatticeVolume,
+    value: impl Fn([f64; 3]) -> f64,
+    value_and_gradient: impl Fn([f64; 3]) -> (f64, [f64; 3]),
+    h: f64,
+    skip_kinks: bool,
+) -> f64 {
+    let mut rng = Rng(5);
+    let mut worst = 0.0f64;
+    for _ in 0..2000 {
+        let w = point_inside(&mut rng, v, -1.0);
+        let (at, g) = value_and_gradient(w);
+        assert_eq!(at, value(w));
+        for a in 0..3 {
+            let (mut p, mut m) = (w, w);
+            p[a] += h;
+            m[a] -= h;
+            let fd = (value(p) - value(m)) / (2.0 * h);
+            if skip_kinks && (fd - (value(p) - at) / h).abs() > 1e-6 {
+                continue;
+            }
+            worst = worst.max((g[a] - fd).abs());
+        }
+    }
+    worst
+}

@@ -4,7 +4,9 @@ use super::filter::BoxFilter;
 use super::stencil::Stencil;
 use super::BoxSpline;
 use crate::lattice::LatticeGrid;
-use crate::volume::reconstruction::test_support::{depth_in_box, point_inside, volume, Rng};
+use crate::volume::reconstruction::test_support::{
+    depth_in_box, point_inside, volume, worst_gradient_error, Rng,
+};
 use crate::volume::reconstruction::SolveOptions;
 use crate::volume::LatticeVolume;
 
@@ -197,27 +199,14 @@ fn gradient_matches_central_differences() {
     for filter in BoxFilter::ALL {
         let v = spline_volume(filter, 6, smooth);
         let s = solve(&v, filter);
-        let mut rng = Rng(5);
-        let h = 1e-5;
-        let mut worst = 0.0f64;
-        // Points up to a cube side outside the box too, where the spline fades.
-        for _ in 0..2000 {
-            let w = point_inside(&mut rng, &v, -1.0);
-            let (value, g) = s.value_and_gradient(w);
-            assert_eq!(value, s.value(w));
-            for a in 0..3 {
-                let (mut p, mut m) = (w, w);
-                p[a] += h;
-                m[a] -= h;
-                let fd = (s.value(p) - s.value(m)) / (2.0 * h);
-                // The linear spline's gradient jumps across its cells' faces.
-                let kink =
-                    filter == BoxFilter::BccLinear && (fd - (s.value(p) - value) / h).abs() > 1e-6;
-                if !kink {
-                    worst = worst.max((g[a] - fd).abs());
-                }
-            }
-        }
+        // The linear spline's gradient jumps across its cells' faces.
+        let worst = worst_gradient_error(
+            &v,
+            |w| s.value(w),
+            |w| s.value_and_gradient(w),
+            1e-5,
+            filter == BoxFilter::BccLinear,
+        );
         println!("{filter:?}: max |gradient − central difference| {worst:.1e}");
         // Measured 1.6e-10 (linear), 5.3e-10 (quintic), 5.9e-10 (FCC): the differences' own
         // truncation and rounding.
