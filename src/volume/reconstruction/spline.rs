@@ -157,24 +157,13 @@ impl LatticeSpline {
 #[cfg(test)]
 mod tests {
     use super::super::test_support::{
-        depth_in_box, point_inside, volume, worst_gradient_error, Rng,
+        box_volume, depth_in_box, point_inside, volume, worst_gradient_error, Rng,
     };
     use super::*;
     use crate::lattice::{LatticeGrid, LatticeKind};
     use crate::volume::bspline::BSpline;
     use crate::volume::test_support::CancelAfter;
     use crate::volume::CubicVolume;
-
-    /// A box of `cubes` cube sides per axis (lattice units: cubes × stride), cube side
-    /// 1.1, origin off 0 so world and lattice coordinates differ.
-    fn box_volume(
-        kind: LatticeKind,
-        cubes: i64,
-        f: impl Fn([f64; 3]) -> f64 + Sync,
-    ) -> LatticeVolume {
-        let hi = cubes * kind.coset_stride();
-        volume(kind, 1.1, [0.2, -0.3, 0.1], [0; 3], [hi; 3], f)
-    }
 
     fn linear(w: [f64; 3]) -> f64 {
         0.3 + 0.2 * w[0] - 0.1 * w[1] + 0.05 * w[2]

@@ -37,6 +37,17 @@ pub fn volume(
     LatticeVolume { lattice, grid }
 }
 
+/// A box of `cubes` cube sides per axis (lattice units: cubes × stride), cube side 1.1,
+/// origin off 0 so world and lattice coordinates differ.
+pub fn box_volume(
+    kind: LatticeKind,
+    cubes: i64,
+    f: impl Fn([f64; 3]) -> f64 + Sync,
+) -> LatticeVolume {
+    let hi = cubes * kind.coset_stride();
+    volume(kind, 1.1, [0.2, -0.3, 0.1], [0; 3], [hi; 3], f)
+}
+
 /// A uniformly random world point at least `margin` cube sides inside the volume's box.
 pub fn point_inside(rng: &mut Rng, v: &LatticeVolume, margin: f64) -> [f64; 3] {
     let lo = v.lattice.point_to_world(v.grid.layout().lo());

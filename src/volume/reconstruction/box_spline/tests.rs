@@ -5,24 +5,18 @@ use super::stencil::Stencil;
 use super::BoxSpline;
 use crate::lattice::LatticeGrid;
 use crate::volume::reconstruction::test_support::{
-    depth_in_box, point_inside, volume, worst_gradient_error, Rng,
+    box_volume, depth_in_box, point_inside, volume, worst_gradient_error, Rng,
 };
 use crate::volume::reconstruction::SolveOptions;
 use crate::volume::LatticeVolume;
 
+/// A box of `cubes` cube sides on the filter's lattice.
 fn spline_volume(
     filter: BoxFilter,
     cubes: i64,
     f: impl Fn([f64; 3]) -> f64 + Sync,
 ) -> LatticeVolume {
-    volume(
-        filter.lattice(),
-        1.1,
-        [0.2, -0.3, 0.1],
-        [0; 3],
-        [2 * cubes; 3],
-        f,
-    )
+    box_volume(filter.lattice(), cubes, f)
 }
 
 fn solve(v: &LatticeVolume, filter: BoxFilter) -> BoxSpline {
