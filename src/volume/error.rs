@@ -106,9 +106,12 @@ pub enum VolumeError {
          send a .mha with ElementDataFile = LOCAL"
     )]
     MetaImageDetached(String),
+    /// A VTK image data file (.vti) that cannot be read.
+    #[error("VTK image data: {0}")]
+    Vti(String),
     #[error(
         "cannot tell the format of {what}: it is neither NIfTI-1 (.nii, .nii.gz), NRRD \
-         (.nrrd), MetaImage (.mha, .mhd) nor a zip of DICOM slices, so raw data needs dims, \
+         (.nrrd), MetaImage (.mha, .mhd), VTK image data (.vti) nor a zip of DICOM slices, so raw data needs dims, \
          dtype, endian and spacing"
     )]
     UnknownFormat { what: String },

@@ -15,7 +15,7 @@ fn spec() -> RawSpec {
 /// Random bytes, sometimes behind a format's magic so the format's parser gets them.
 fn inputs() -> impl Strategy<Value = Vec<u8>> {
     let body = prop::collection::vec(any::<u8>(), 0..600);
-    (prop::sample::select(vec![0u8, 1, 2, 3, 4, 5]), body).prop_map(|(kind, mut body)| {
+    (prop::sample::select(vec![0u8, 1, 2, 3, 4, 5, 6]), body).prop_map(|(kind, mut body)| {
         match kind {
             1 => body
                 .splice(0..0, b"NRRD0004\n".iter().copied())
@@ -34,6 +34,18 @@ fn inputs() -> impl Strategy<Value = Vec<u8>> {
                     0..0,
                     b"NDims = 3\nDimSize = 2 2 2\nElementType = MET_SHORT\n\
                       CompressedData = True\nElementDataFile = LOCAL\n"
+                        .iter()
+                        .copied(),
+                )
+                .for_each(drop),
+            // A VTK image data file whose compressed array is the random bytes.
+            6 => body
+                .splice(
+                    0..0,
+                    b"<VTKFile type=\"ImageData\" compressor=\"vtkZLibDataCompressor\">\
+                      <ImageData WholeExtent=\"0 1 0 1 0 1\"><Piece><PointData>\
+                      <DataArray type=\"Int16\" format=\"appended\" offset=\"0\"/>\
+                      </PointData></Piece></ImageData><AppendedData encoding=\"raw\">_"
                         .iter()
                         .copied(),
                 )

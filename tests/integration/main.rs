@@ -12,6 +12,7 @@ mod ingest_metaimage;
 mod ingest_nifti;
 mod ingest_nrrd;
 mod ingest_raw;
+mod ingest_vti;
 mod lattice_cones;
 mod lattice_degenerate;
 mod lattice_tracers;

@@ -28,16 +28,8 @@ pub(crate) fn read_capped<R: Read>(
     max_samples: u64,
     name: &str,
 ) -> Result<Vec<u8>, VolumeError> {
-    let cap = max_series_bytes(max_samples);
-    let mut bytes = Vec::new();
-    reader
-        .take(cap + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| super::sample::io_error(name, e))?;
-    if bytes.len() as u64 > cap {
-        return Err(too_big(name, max_samples));
-    }
-    Ok(bytes)
+    super::sample::read_at_most(reader, max_series_bytes(max_samples), name)?
+        .ok_or_else(|| too_big(name, max_samples))
 }
 
 /// The members of a zip (directories left out).

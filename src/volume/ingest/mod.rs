@@ -1,5 +1,5 @@
 //! Ingest of real volumes: raw sample files, NIfTI-1 (.nii, .nii.gz), NRRD (.nrrd),
-//! MetaImage (.mha, .mhd) and DICOM series (a directory or a zip of slices) into a `CubicVolume` (f32 samples, x
+//! MetaImage (.mha, .mhd), VTK image data (.vti) and DICOM series (a directory or a zip of slices) into a `CubicVolume` (f32 samples, x
 //! fastest), and lattice files (already on BCC/FCC) into a `LatticeVolume`.
 //!
 //! Every format is decoded by the same streaming reader (`sample`), so all share the
@@ -7,7 +7,8 @@
 //! data (trailing bytes are an error too), finite samples, finite positive spacing.
 //! Formats are told apart by extension (`load_path`) or by magic bytes (`parse_bytes`):
 //! NRRD starts with "NRRD", NIfTI-1 has "n+1\0" at byte 344, gzip-compressed NIfTI starts
-//! with the gzip magic 1f 8b, a zip (of DICOM slices) with "PK\3\4". A directory is a
+//! with the gzip magic 1f 8b, a zip (of DICOM slices) with "PK\3\4", VTK XML with
+//! "<?xml" or "<VTKFile". A directory is a
 //! DICOM series. Anything else is raw and needs a `RawSpec` (gzip is
 //! understood inside NIfTI and NRRD only, not around raw data). Data given with a raw
 //! spec is raw whatever its first bytes look like; a file named .nii, .nii.gz, .nrrd or
@@ -23,6 +24,7 @@ mod nrrd;
 mod raw;
 mod sample;
 mod scanner;
+mod vti;
 
 use std::fs::File;
 use std::io::{BufReader, Read};
@@ -49,6 +51,7 @@ enum Sniffed {
     Nifti,
     Nrrd,
     MetaImage,
+    Vti,
     /// Gzip data that does not (visibly) hold a NIfTI-1 file.
     OtherGzip,
     /// A zip: the slices of a DICOM series.
@@ -68,6 +71,9 @@ fn sniff(prefix: &[u8]) -> Sniffed {
     }
     if prefix.starts_with(archive::ZIP_MAGIC) {
         return Sniffed::Zip;
+    }
+    if vti::has_magic(prefix) {
+        return Sniffed::Vti;
     }
     if prefix.starts_with(&gzip::MAGIC) {
         let mut inner = Vec::new();
@@ -96,6 +102,7 @@ pub fn parse_bytes(bytes: &[u8], raw: Option<&RawSpec>) -> Result<CubicVolume, V
         Sniffed::MetaImage => {
             metaimage::read_metaimage_from(bytes, "the MetaImage data", None, MAX_SAMPLES)
         }
+        Sniffed::Vti => vti::read_vti_from(bytes, "the VTK data", MAX_SAMPLES),
         Sniffed::Zip => read_dicom_series(
             archive::zip_members(std::io::Cursor::new(bytes), MAX_SAMPLES)?,
             MAX_SAMPLES,
@@ -131,6 +138,7 @@ pub fn read_stream<R: Read>(
         Sniffed::Nrrd => nrrd::read_nrrd_from(whole, name, max_samples),
         // An upload is one file: a header naming another is refused, never read.
         Sniffed::MetaImage => metaimage::read_metaimage_from(whole, name, None, max_samples),
+        Sniffed::Vti => vti::read_vti_from(whole, name, max_samples),
         Sniffed::Zip => {
             let bytes = archive::read_capped(whole, max_samples, name)?;
             read_dicom_series(
@@ -142,7 +150,8 @@ pub fn read_stream<R: Read>(
     }
 }
 
-/// A volume from a file. .nii and .nii.gz are NIfTI-1, .nrrd and .nhdr NRRD; other names
+/// A volume from a file. .nii and .nii.gz are NIfTI-1, .nrrd and .nhdr NRRD, .mha and .mhd
+/// MetaImage, .vti VTK image data; other names
 /// are recognised by their magic bytes like `parse_bytes`, and are otherwise raw, which
 /// needs `raw`. The file is streamed, never held whole in memory.
 pub fn load_path(path: &Path, raw: Option<&RawSpec>) -> Result<CubicVolume, VolumeError> {
@@ -163,6 +172,9 @@ pub fn load_path(path: &Path, raw: Option<&RawSpec>) -> Result<CubicVolume, Volu
         // A .mhd names its data file relative to itself.
         let file = BufReader::with_capacity(FILE_BUFFER, open(path)?);
         return metaimage::read_metaimage_from(file, &name, path.parent(), MAX_SAMPLES);
+    }
+    if lower.ends_with(".vti") {
+        return vti::read_vti_from(open(path)?, &name, MAX_SAMPLES);
     }
     read_stream(open(path)?, raw, MAX_SAMPLES, &name)
 }

@@ -202,6 +202,20 @@ pub(crate) fn read_samples<R: Read>(
     Ok(out)
 }
 
+/// A whole stream in memory, or None when it holds more than `cap` bytes (read no further).
+pub(crate) fn read_at_most<R: Read>(
+    reader: R,
+    cap: u64,
+    name: &str,
+) -> Result<Option<Vec<u8>>, VolumeError> {
+    let mut bytes = Vec::new();
+    reader
+        .take(cap.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(|e| io_error(name, e))?;
+    Ok((bytes.len() as u64 <= cap).then_some(bytes))
+}
+
 /// Reads until `buf` is full or the input ends; returns the bytes read.
 pub(crate) fn fill<R: Read>(reader: &mut R, buf: &mut [u8]) -> io::Result<usize> {
     let mut filled = 0;
