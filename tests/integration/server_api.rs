@@ -133,6 +133,30 @@ fn metaimage_body_needs_no_query_and_must_hold_its_data() {
 }
 
 #[test]
+fn vti_body_needs_no_query_and_reports_its_placement() {
+    let server = TestServer::start("vti", |_| {});
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/vti/appended_raw_zlib_i32_h64.vti"
+    );
+    let body = std::fs::read(path).expect("fixture");
+    let r = request(server.addr, "POST", "/v1/volumes", &[], &body);
+    assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
+    assert_eq!(r.json()["dims"], json!([6, 5, 4]));
+    // World (1, 0, 0) is one x step: along +y in RAS (make_vti.py's direction).
+    let m = &r.json()["to_scanner"];
+    assert_eq!(m[1][0], json!(1.0), "{m}");
+    let broken = String::from_utf8_lossy(&body).replace("ImageData", "PolyData");
+    let r = request(server.addr, "POST", "/v1/volumes", &[], broken.as_bytes());
+    assert_eq!(r.status, 400, "{}", String::from_utf8_lossy(&r.body));
+    assert!(
+        r.message().contains("expected ImageData"),
+        "{}",
+        r.message()
+    );
+}
+
+#[test]
 fn four_cameras_prepare_the_volume_once() {
     let server = TestServer::start("cache", |_| {});
     let addr = server.addr;

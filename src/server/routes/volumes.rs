@@ -1,5 +1,5 @@
-//! `/v1/volumes`: uploads (raw with a query, NIfTI, NRRD and MetaImage by their first bytes) and
-//! synthetic volumes, both content-addressed; lookup and deletion.
+//! `/v1/volumes`: uploads (raw with a query; NIfTI, NRRD, MetaImage, VTK and DICOM zips by
+//! their first bytes) and synthetic volumes, both content-addressed; lookup and deletion.
 
 use std::io::Write;
 use std::sync::Arc;
@@ -23,7 +23,7 @@ use crate::volume::ingest::{read_stream, DType, Endian, RawSpec};
 use crate::volume::synthetic::SyntheticSpec;
 use crate::volume::CubicVolume;
 
-/// How a raw body is laid out. NIfTI, NRRD and MetaImage bodies need none of it.
+/// How a raw body is laid out. NIfTI, NRRD, MetaImage and VTK bodies need none of it.
 #[derive(Debug, Deserialize, IntoParams)]
 #[serde(deny_unknown_fields)]
 #[into_params(parameter_in = Query)]
@@ -72,7 +72,7 @@ fn raw_spec(q: &UploadQuery) -> Result<Option<RawSpec>, ApiError> {
             return Err(ApiError::bad_request(
                 "invalid_query",
                 "a raw body needs both `dims=X,Y,Z` and `dtype=…` in the query \
-                 (NIfTI, NRRD and MetaImage bodies need no query)",
+                 (NIfTI, NRRD, MetaImage and VTK bodies need no query)",
             ))
         }
     };
@@ -113,8 +113,9 @@ fn created(view: VolumeView) -> Response {
 #[utoipa::path(post, path = "/v1/volumes", tag = "volumes", params(UploadQuery),
     request_body(content = Vec<u8>, content_type = "application/octet-stream",
         description = "Raw samples (x fastest, exactly dims × sample size bytes), or a \
-                       NIfTI-1 (.nii, .nii.gz), NRRD or MetaImage (.mha: the samples after \
-                       the header, ElementDataFile = LOCAL) file."),
+                       NIfTI-1 (.nii, .nii.gz), NRRD, MetaImage (.mha: the samples after \
+                       the header, ElementDataFile = LOCAL) or VTK image data (.vti) file, \
+                       or a zip of DICOM slices."),
     responses(
         (status = 201, description = "Stored (or already stored).", body = VolumeView),
         (status = 400, description = "Bad query, wrong byte count, unreadable file, too \
