@@ -1,6 +1,8 @@
 //! DICOM series: slices written here with dicom-rs (CT, signed 16-bit, rescaled to HU),
 //! shuffled, zipped or in a directory; sorted by position, placed in scanner space, and
-//! every broken series refused with a message that names what is wrong.
+//! every broken series refused with a message that names what is wrong. RLE and JPEG
+//! slices come from pydicom (tests/data/dicom/make_dicom.py), whose encoders dicom-rs
+//! lacks.
 
 use std::io::Write;
 
@@ -155,6 +157,37 @@ fn deflated_slices_read_like_plain_ones() {
         parse_bytes(&zip_of(&deflated, &[0, 1, 2, 3]), None).unwrap(),
         plain
     );
+}
+
+/// The largest difference between a series pydicom wrote (tests/data/dicom/make_dicom.py:
+/// 16×12×6, stored 40 + 3i + 5j + 20k, slope 2, intercept −1024) and its values in HU.
+fn pydicom_series_error(name: &str) -> f32 {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/dicom")
+        .join(name);
+    let v = load_path(&path, None).expect(name);
+    assert_eq!(v.dims, [16, 12, 6], "{name}");
+    assert_eq!(v.spacing, [0.5, 0.75, 2.5], "{name}");
+    let mut worst = 0.0f32;
+    for k in 0..6 {
+        for j in 0..12 {
+            for i in 0..16 {
+                let want = 2.0 * (40 + 3 * i + 5 * j + 20 * k) as f32 - 1024.0;
+                worst = worst.max((v.data[i + 16 * (j + 12 * k)] - want).abs());
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn rle_and_jpeg_slices_written_by_pydicom_decode() {
+    assert_eq!(pydicom_series_error("rle_lossless.zip"), 0.0);
+    // JPEG Baseline is lossy: at quality 95 the ramp comes back within one stored level
+    // (2 HU); the bound allows three.
+    let jpeg = pydicom_series_error("jpeg_baseline.zip");
+    println!("JPEG Baseline series: worst sample {jpeg} HU off");
+    assert!(jpeg <= 6.0, "JPEG series off by {jpeg} HU");
 }
 
 #[test]
