@@ -46,7 +46,7 @@ fn prepare(name: &str, scene: Value) -> Case {
 
 fn frame(case: &Case, surface: &Surface) -> RenderStats {
     let s = &case.scene;
-    let camera = Camera::new(&s.camera, s.image.width, s.image.height).unwrap();
+    let camera = Camera::new(&s.views()[0], s.image.width, s.image.height).unwrap();
     let lights = Lights::new(&s.lights).unwrap();
     let opts = render_options(s, &lights, false, false);
     render(surface, &camera, &opts, &|_| true).unwrap().1

@@ -43,7 +43,7 @@ enum Command {
         walk: bool,
     },
     /// Render a scene (a JSON file; see the README) to DIR/image.png, DIR/stats.json and
-    /// the asked buffers.
+    /// the asked buffers (DIR/image_0000.png, … for several views).
     Render {
         /// The scene JSON file.
         scene: PathBuf,
@@ -150,7 +150,13 @@ fn render(scene_path: &Path, out: &Path) -> Result<(), String> {
         eprintln!();
     }
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let mut written = output.frame.write_to_dir(out).map_err(|e| e.to_string())?;
+    let mut written = Vec::new();
+    output.put_files(&mut |name: &str, bytes: &[u8]| -> Result<(), String> {
+        let path = out.join(name);
+        write_atomic(&path, bytes).map_err(|e| e.to_string())?;
+        written.push(path);
+        Ok(())
+    })?;
     let stats = serde_json::to_vec_pretty(&output.stats).map_err(|e| e.to_string())?;
     let stats_path = out.join("stats.json");
     write_atomic(&stats_path, &stats).map_err(|e| e.to_string())?;

@@ -22,11 +22,17 @@ use super::scene::{estimator_name, Scene};
 use super::stats::{JobStats, Timings};
 use super::JobError;
 
-/// A finished job: the frame (with the buffers the scene asked for) and its stats.
+/// A finished job: one frame per view (with the buffers the scene asked for), in the
+/// order of the cameras, and its stats.
 #[derive(Debug, Clone)]
 pub struct JobOutput {
-    pub frame: Frame,
+    pub frames: Vec<Frame>,
     pub stats: JobStats,
+    /// The frames' files are numbered (`image_0000.png`, …): a job of `cameras` or an
+    /// `orbit`.
+    pub numbered: bool,
+    /// The scene asked for `animation.png`.
+    pub animation: bool,
 }
 
 /// Where the job reports its progress (0..1); answering false cancels it.
@@ -341,11 +347,11 @@ mod tests {
         let default = render(&scene(PHANTOM, ""));
         let at_01 = render(&scene(PHANTOM, r#""iso": 0.1,"#));
         let at_05 = render(&scene(PHANTOM, r#""iso": 0.5,"#));
-        assert_eq!(default.frame, at_01.frame);
+        assert_eq!(default.frames, at_01.frames);
         assert_eq!(default.stats.surface_cells, at_01.stats.surface_cells);
         assert_eq!(default.stats.errors, at_01.stats.errors);
         assert_ne!(at_05.stats.surface_cells, at_01.stats.surface_cells);
-        assert_ne!(at_05.frame, at_01.frame);
+        assert_ne!(at_05.frames, at_01.frames);
         // At iso 0.5 the phantom's skull shell is thinner than its samples resolve and its
         // silhouette misses the truth at that iso (3.8 % of 32²); at the phantom's own iso
         // it does not.
@@ -358,7 +364,7 @@ mod tests {
     fn a_sphere_without_iso_renders_at_one_half() {
         let default = render(&scene(SPHERE, ""));
         let at_05 = render(&scene(SPHERE, r#""iso": 0.5,"#));
-        assert_eq!(default.frame, at_05.frame);
+        assert_eq!(default.frames, at_05.frames);
         assert_eq!(default.stats.surface_cells, at_05.stats.surface_cells);
     }
 

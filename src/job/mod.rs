@@ -4,12 +4,14 @@
 
 pub mod driver;
 mod error;
+pub mod files;
 pub mod input;
 pub mod pipeline;
 pub mod reconstruction;
 pub mod scene;
 pub mod stats;
 pub mod truth;
+pub mod views;
 
 pub use driver::{run, JobOutput, Progress};
 pub use error::JobError;

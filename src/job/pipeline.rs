@@ -8,8 +8,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use crate::geometry::Affine;
-use crate::render::raycast::{render, RenderOptions};
-use crate::render::{Camera, CameraSpace, LightSpec, Lights};
+use crate::render::raycast::{render, RenderOptions, RenderStats};
+use crate::render::{Camera, CameraSpace, CameraSpec, Frame, LightSpec, Lights};
 use crate::surface::{
     Estimator, EstimatorSource, MomentOperator, Reconstruction, Surface, SurfaceParams,
 };
@@ -22,8 +22,8 @@ use crate::volume::{AnalyticScalarField, Cancel, LatticeVolume, ScalarField};
 use super::driver::{JobOutput, Progress};
 use super::input::VolumeInput;
 use super::scene::{estimator_name, tracer_name, OutputKind, Scene};
-use super::stats::{JobStats, LatticeStats, StepsPerRay, Timings};
-use super::truth::frame_errors;
+use super::stats::{FrameStats, JobStats, LatticeStats, StepsPerRay, Timings};
+use super::truth::ErrorTally;
 use super::JobError;
 
 fn ms(t: Instant) -> f64 {
@@ -191,12 +191,17 @@ pub(super) struct Prepared<'a> {
 /// rigid: float32 header fields carry about 1e-7 of rounding.
 const RIGID_TOLERANCE: f64 = 1e-4;
 
-/// The scene's camera and lights in the world. With `"space": "scanner"` both are given
-/// in scanner RAS and carried into the world by the inverse of the volume's placement,
-/// which must be rigid so that the image keeps its angles and the depth its millimetres.
-fn camera_and_lights(scene: &Scene, to_scanner: &Affine) -> Result<(Camera, Lights), JobError> {
-    let camera = Camera::new(&scene.camera, scene.image.width, scene.image.height)?;
-    if scene.camera.space == CameraSpace::World {
+/// A view's camera and the scene's lights in the world. With `"space": "scanner"` both
+/// are given in scanner RAS and carried into the world by the inverse of the volume's
+/// placement, which must be rigid so that the image keeps its angles and the depth its
+/// millimetres.
+fn camera_and_lights(
+    scene: &Scene,
+    spec: &CameraSpec,
+    to_scanner: &Affine,
+) -> Result<(Camera, Lights), JobError> {
+    let camera = Camera::new(spec, scene.image.width, scene.image.height)?;
+    if spec.space == CameraSpace::World {
         return Ok((camera, Lights::new(&scene.lights)?));
     }
     let to_world = to_scanner
@@ -243,8 +248,43 @@ pub fn render_options<'a>(
 /// rest is the errors and storing the results, and 1 is reached only by success.
 const RENDER_SHARE: f64 = 0.55;
 
-/// The render stage and the stats of a job whose surface is ready; `start` is when the
-/// job started (for `timings_ms.total`). Progress runs from 0.4 to 0.95.
+/// One view rendered: its frame, its camera in the world and what it cost.
+struct View {
+    frame: Frame,
+    camera: Camera,
+    stats: RenderStats,
+    render_ms: f64,
+}
+
+/// Renders one view of the surface, with the depth and normal buffers or without;
+/// `progress` runs from 0 to 1 over the frame and answering false cancels it.
+fn render_view(
+    scene: &Scene,
+    spec: &CameraSpec,
+    surface: &Surface,
+    to_scanner: &Affine,
+    (depth, normal): (bool, bool),
+    progress: Progress<'_>,
+) -> Result<View, JobError> {
+    let t = Instant::now();
+    let (camera, lights) = camera_and_lights(scene, spec, to_scanner)?;
+    let opts = render_options(scene, &lights, depth, normal);
+    let (frame, stats) = match render(surface, &camera, &opts, progress) {
+        Err(crate::render::RenderError::Cancelled) => return Err(JobError::Cancelled),
+        r => r?,
+    };
+    Ok(View {
+        frame,
+        camera,
+        stats,
+        render_ms: ms(t),
+    })
+}
+
+/// The render stage and the stats of a job whose surface is ready: one frame per view
+/// from the one surface; `start` is when the job started (for `timings_ms.total`).
+/// Progress runs from 0.4 to 0.95, frame k of N taking the share from k/N to (k+1)/N;
+/// cancellation is checked before every frame and inside each.
 pub(super) fn render_prepared(
     scene: &Scene,
     prepared: Prepared<'_>,
@@ -261,37 +301,16 @@ pub(super) fn render_prepared(
         mut skipped,
         cached,
     } = prepared;
-    let t = Instant::now();
-    let (camera, lights) = camera_and_lights(scene, &to_scanner)?;
     let wants = |k: OutputKind| scene.outputs.contains(&k);
     let synthetic = synthetic_spec.is_some();
     // The errors against the truth need both buffers; they are dropped again below when
     // the scene did not ask for them.
-    let opts = render_options(
-        scene,
-        &lights,
+    let buffers = (
         wants(OutputKind::Depth) || synthetic,
         wants(OutputKind::Normal) || synthetic,
     );
-    let render_progress = |f: f64| progress(0.4 + RENDER_SHARE * f);
-    let (mut frame, rstats) = match render(surface, &camera, &opts, &render_progress) {
-        Err(crate::render::RenderError::Cancelled) => return Err(JobError::Cancelled),
-        r => r?,
-    };
-    timings.render = ms(t);
-    timings.total = ms(start);
-
-    if !progress(0.4 + RENDER_SHARE) {
-        return Err(JobError::Cancelled);
-    }
-    let errors = match synthetic_spec {
-        Some(spec) if scene.surface.offset == 0.0 => {
-            let t = Instant::now();
-            let field = spec.field();
-            let e = frame_errors(&frame, &camera, field.as_ref(), iso);
-            timings.errors = ms(t);
-            e
-        }
+    let truth = match synthetic_spec {
+        Some(spec) if scene.surface.offset == 0.0 => Some(spec.field()),
         Some(_) => {
             skipped.insert(
                 "errors".into(),
@@ -301,12 +320,44 @@ pub(super) fn render_prepared(
         }
         None => None,
     };
-    if !wants(OutputKind::Depth) {
-        frame.depth = None;
+    let views = scene.views();
+    let count = views.len() as f64;
+    let mut tally = ErrorTally::default();
+    let mut rstats = RenderStats::default();
+    let mut frames = Vec::with_capacity(views.len());
+    let mut frame_stats = Vec::with_capacity(views.len());
+    for (k, spec) in views.iter().enumerate() {
+        let frame_progress = |f: f64| progress(0.4 + RENDER_SHARE * (k as f64 + f) / count);
+        if !frame_progress(0.0) {
+            return Err(JobError::Cancelled);
+        }
+        let mut view = render_view(scene, spec, surface, &to_scanner, buffers, &frame_progress)?;
+        if let Some(field) = &truth {
+            let t = Instant::now();
+            tally.add(&view.frame, &view.camera, field.as_ref(), iso);
+            timings.errors += ms(t);
+        }
+        if !wants(OutputKind::Depth) {
+            view.frame.depth = None;
+        }
+        if !wants(OutputKind::Normal) {
+            view.frame.normal = None;
+        }
+        rstats.absorb(&view.stats);
+        frame_stats.push(FrameStats {
+            render_ms: view.render_ms,
+            rays: view.stats.rays,
+            hits: view.stats.hits,
+        });
+        frames.push(view.frame);
     }
-    if !wants(OutputKind::Normal) {
-        frame.normal = None;
+    timings.render = frame_stats.iter().map(|f| f.render_ms).sum();
+    timings.total = ms(start) - timings.errors;
+
+    if !progress(0.4 + RENDER_SHARE) {
+        return Err(JobError::Cancelled);
     }
+    let errors = tally.finish();
     skipped.insert(
         "tracing".into(),
         format!(
@@ -362,7 +413,13 @@ pub(super) fn render_prepared(
         tracer: tracer_name(scene.tracer).into(),
         fallback_cells: surface.fallback_cells,
         surface_bytes: band_bytes + class_bytes,
+        frames: frame_stats,
         errors,
     };
-    Ok(JobOutput { frame, stats })
+    Ok(JobOutput {
+        frames,
+        stats,
+        numbered: scene.numbered_frames(),
+        animation: wants(OutputKind::Animation),
+    })
 }

@@ -27,11 +27,14 @@ pub use crate::volume::ingest::{DType, Endian};
 use crate::volume::synthetic::SyntheticSpec;
 
 use super::reconstruction::ReconstructionFilter;
+use super::views::{self, OrbitSpec};
 
 /// The iso-value of a scene without `iso` on a volume without a default of its own.
 pub const DEFAULT_ISO: f64 = 0.5;
 /// Largest image side, in pixels.
 pub const MAX_IMAGE_SIDE: u32 = 8192;
+/// Most pixels a job renders over all its views (the largest single image's).
+pub const MAX_JOB_PIXELS: u64 = MAX_IMAGE_SIDE as u64 * MAX_IMAGE_SIDE as u64;
 /// Prefix of volume ids handed out by `POST /v1/volumes`.
 pub const VOLUME_ID_PREFIX: &str = "vol_";
 
@@ -88,7 +91,13 @@ pub struct Scene {
     pub surface: SurfaceSpec,
     #[serde(default)]
     pub tracer: Tracer,
-    pub camera: CameraSpec,
+    /// One view; `cameras` lists several instead, and `orbit` turns this one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<CameraSpec>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cameras: Option<Vec<CameraSpec>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orbit: Option<OrbitSpec>,
     pub image: ImageSpec,
     #[serde(default)]
     pub lights: Vec<LightSpec>,
@@ -270,13 +279,14 @@ pub struct ImageSpec {
 }
 
 /// One of the scene's `"outputs"` (the files `depth.npy`, `normal.npy`; `color` is
-/// `image.png`).
+/// `image.png`; `animation` is `animation.png`, the colour frames as an animated PNG).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum OutputKind {
     Color,
     Depth,
     Normal,
+    Animation,
 }
 
 impl Scene {
@@ -356,7 +366,7 @@ impl Scene {
                 format!("must be finite, got {}", self.surface.offset),
             ));
         }
-        Camera::new(&self.camera, width, height).map_err(|e| invalid("camera", e))?;
+        self.validate_views()?;
         Lights::new(&self.lights).map_err(|e| invalid("lights", e))?;
         self.material
             .validate()
@@ -370,10 +380,66 @@ impl Scene {
                 return Err(invalid(
                     "outputs",
                     format!(
-                        "{} is listed twice: expected each of color, depth, normal at most once",
+                        "{} is listed twice: expected each of color, depth, normal, animation \
+                         at most once",
                         serde_json::to_string(kind).unwrap_or_default()
                     ),
                 ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The cameras of the job's views, in frame order (one for a scene with `camera`
+    /// alone; none for a scene that `validate` refuses).
+    pub fn views(&self) -> Vec<CameraSpec> {
+        match (&self.camera, &self.cameras, &self.orbit) {
+            (Some(camera), _, Some(orbit)) => views::orbit(camera, orbit),
+            (Some(camera), _, None) => vec![camera.clone()],
+            (None, Some(cameras), _) => cameras.clone(),
+            (None, None, _) => Vec::new(),
+        }
+    }
+
+    /// Whether the frames' files are numbered (`image_0000.png`, …): a job of `cameras`
+    /// or an `orbit`, however many views it has. A job with `camera` alone writes the
+    /// plain names.
+    pub fn numbered_frames(&self) -> bool {
+        self.cameras.is_some() || self.orbit.is_some()
+    }
+
+    fn validate_views(&self) -> Result<(), SceneError> {
+        views::check(
+            self.camera.as_ref(),
+            self.cameras.as_deref(),
+            self.orbit.as_ref(),
+        )?;
+        let ImageSpec { width, height, .. } = self.image;
+        let views = self.views();
+        let pixels = views.len() as u64 * width as u64 * height as u64;
+        if pixels > MAX_JOB_PIXELS {
+            let field = if self.orbit.is_some() {
+                "orbit.frames"
+            } else {
+                "cameras"
+            };
+            return Err(invalid(
+                field,
+                format!(
+                    "{} views of {width}×{height} are {pixels} pixels; a job renders at most \
+                     {MAX_JOB_PIXELS} pixels over all its views",
+                    views.len()
+                ),
+            ));
+        }
+        for (k, view) in views.iter().enumerate() {
+            if let Err(e) = Camera::new(view, width, height) {
+                let field = match (&self.cameras, &self.orbit) {
+                    (Some(_), _) => format!("cameras[{k}]"),
+                    (None, Some(_)) if k > 0 => format!("orbit (frame {k})"),
+                    _ => "camera".to_string(),
+                };
+                return Err(invalid(field, e));
             }
         }
         Ok(())

@@ -30,7 +30,16 @@ pub struct LatticeStats {
     pub spacing: f64,
 }
 
-/// `stats.json`.
+/// One view's frame in `stats.json`'s `frames`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct FrameStats {
+    pub render_ms: f64,
+    pub rays: u64,
+    pub hits: u64,
+}
+
+/// `stats.json`. With several views `rays`, `hits` and `steps_per_ray` are over all the
+/// frames, `timings_ms.render` is the sum of the frames' `render_ms`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct JobStats {
     pub timings_ms: Timings,
@@ -56,6 +65,9 @@ pub struct JobStats {
     /// Band cells without an estimate (given ±½ cube side by their class).
     pub fallback_cells: usize,
     pub surface_bytes: usize,
+    /// One entry per view, in the order of the cameras.
+    pub frames: Vec<FrameStats>,
+    /// Against the analytic truth, over the pixels of every frame pooled.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub errors: Option<FrameErrors>,
 }

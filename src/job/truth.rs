@@ -29,6 +29,85 @@ fn p95(v: &mut [f64]) -> f64 {
     v[((v.len() - 1) as f64 * 0.95).round() as usize]
 }
 
+/// The comparisons of one or more frames with the truth, pooled: the errors of a job of
+/// several views are those of all its frames' pixels taken together, as of one image.
+#[derive(Debug, Default)]
+pub struct ErrorTally {
+    frames: usize,
+    either: usize,
+    mismatch: usize,
+    angles: Vec<f64>,
+    depths: Vec<f64>,
+}
+
+impl ErrorTally {
+    /// Adds a frame's pixels (its depth and normal buffers are required: false without).
+    pub fn add(
+        &mut self,
+        frame: &Frame,
+        camera: &Camera,
+        field: &dyn AnalyticField,
+        iso: f64,
+    ) -> bool {
+        let (Some(depth), Some(normal)) = (frame.depth.as_ref(), frame.normal.as_ref()) else {
+            return false;
+        };
+        let w = frame.width as usize;
+        let per_pixel: Vec<(bool, bool, f64, f64)> = (0..depth.len())
+            .into_par_iter()
+            .map(|k| {
+                let ray = camera.pixel_ray((k % w) as u32, (k / w) as u32);
+                let truth = field.intersect_at(iso, ray.origin, ray.direction, 0.0, f64::INFINITY);
+                let ours = depth[k].is_finite();
+                match truth {
+                    Some(t) if ours => {
+                        let n = normal[k].map(|c| c as f64);
+                        let cos = dot(n, t.normal);
+                        let angle = cos.clamp(-1.0, 1.0).acos().to_degrees();
+                        (true, true, angle, (depth[k] as f64 - t.t).abs())
+                    }
+                    Some(_) => (false, true, 0.0, 0.0),
+                    None => (ours, false, 0.0, 0.0),
+                }
+            })
+            .collect();
+        self.frames += 1;
+        self.either += per_pixel.iter().filter(|p| p.0 || p.1).count();
+        self.mismatch += per_pixel.iter().filter(|p| p.0 != p.1).count();
+        for p in per_pixel.iter().filter(|p| p.0 && p.1) {
+            self.angles.push(p.2);
+            self.depths.push(p.3);
+        }
+        true
+    }
+
+    /// The errors over every frame added; None when none was.
+    pub fn finish(mut self) -> Option<FrameErrors> {
+        if self.frames == 0 {
+            return None;
+        }
+        let mean = |v: &[f64]| {
+            if v.is_empty() {
+                0.0
+            } else {
+                v.iter().sum::<f64>() / v.len() as f64
+            }
+        };
+        Some(FrameErrors {
+            silhouette_mismatch: if self.either == 0 {
+                0.0
+            } else {
+                self.mismatch as f64 / self.either as f64
+            },
+            normal_mean_deg: mean(&self.angles),
+            depth_mean: mean(&self.depths),
+            normal_p95_deg: p95(&mut self.angles),
+            depth_p95: p95(&mut self.depths),
+            compared_pixels: self.angles.len(),
+        })
+    }
+}
+
 /// Compares the frame's depth and normal buffers (both required) with the truth.
 pub fn frame_errors(
     frame: &Frame,
@@ -36,50 +115,9 @@ pub fn frame_errors(
     field: &dyn AnalyticField,
     iso: f64,
 ) -> Option<FrameErrors> {
-    let (depth, normal) = (frame.depth.as_ref()?, frame.normal.as_ref()?);
-    let w = frame.width as usize;
-    let per_pixel: Vec<(bool, bool, f64, f64)> = (0..depth.len())
-        .into_par_iter()
-        .map(|k| {
-            let ray = camera.pixel_ray((k % w) as u32, (k / w) as u32);
-            let truth = field.intersect_at(iso, ray.origin, ray.direction, 0.0, f64::INFINITY);
-            let ours = depth[k].is_finite();
-            match truth {
-                Some(t) if ours => {
-                    let n = normal[k].map(|c| c as f64);
-                    let cos = dot(n, t.normal);
-                    let angle = cos.clamp(-1.0, 1.0).acos().to_degrees();
-                    (true, true, angle, (depth[k] as f64 - t.t).abs())
-                }
-                Some(_) => (false, true, 0.0, 0.0),
-                None => (ours, false, 0.0, 0.0),
-            }
-        })
-        .collect();
-    let either = per_pixel.iter().filter(|p| p.0 || p.1).count();
-    let mismatch = per_pixel.iter().filter(|p| p.0 != p.1).count();
-    let (mut angles, mut depths): (Vec<f64>, Vec<f64>) = per_pixel
-        .iter()
-        .filter(|p| p.0 && p.1)
-        .map(|p| (p.2, p.3))
-        .unzip();
-    let mean = |v: &[f64]| {
-        if v.is_empty() {
-            0.0
-        } else {
-            v.iter().sum::<f64>() / v.len() as f64
-        }
-    };
-    Some(FrameErrors {
-        silhouette_mismatch: if either == 0 {
-            0.0
-        } else {
-            mismatch as f64 / either as f64
-        },
-        normal_mean_deg: mean(&angles),
-        depth_mean: mean(&depths),
-        normal_p95_deg: p95(&mut angles),
-        depth_p95: p95(&mut depths),
-        compared_pixels: angles.len(),
-    })
+    let mut tally = ErrorTally::default();
+    if !tally.add(frame, camera, field, iso) {
+        return None;
+    }
+    tally.finish()
 }

@@ -4,6 +4,7 @@
 //! (`surface::HitFinder`); render decides which rays to ask and what to do with the
 //! answers. Depends on `surface` and the layers below it.
 
+pub mod animation;
 pub mod antialias;
 mod atomic;
 pub mod camera;

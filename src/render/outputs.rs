@@ -15,6 +15,14 @@ pub const IMAGE_FILE: &str = "image.png";
 pub const DEPTH_FILE: &str = "depth.npy";
 pub const NORMAL_FILE: &str = "normal.npy";
 
+/// `file` (`image.png`, …) numbered as frame `k` of several views: `image_0003.png`.
+pub fn numbered(file: &str, k: usize) -> String {
+    match file.rsplit_once('.') {
+        Some((stem, ext)) => format!("{stem}_{k:04}.{ext}"),
+        None => format!("{file}_{k:04}"),
+    }
+}
+
 /// One rendered image and, when asked, the depth and normal of the centre ray of every
 /// pixel. Buffers are row-major, row 0 at the top.
 #[derive(Debug, Clone, PartialEq)]

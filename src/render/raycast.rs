@@ -57,6 +57,20 @@ pub struct RenderStats {
     pub outside_footprint: u64,
 }
 
+impl RenderStats {
+    /// The cost of this frame and `other` together (several views of one job).
+    pub fn absorb(&mut self, other: &RenderStats) {
+        self.rays += other.rays;
+        self.steps_total += other.steps_total;
+        self.steps_max = self.steps_max.max(other.steps_max);
+        self.hits += other.hits;
+        self.supersampled += other.supersampled;
+        self.missed_box += other.missed_box;
+        self.empty_blocks += other.empty_blocks;
+        self.outside_footprint += other.outside_footprint;
+    }
+}
+
 /// A progress sink: told the fraction done, answers whether to go on.
 pub type Progress<'a> = &'a (dyn Fn(f64) -> bool + Sync);
 

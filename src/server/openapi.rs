@@ -23,7 +23,8 @@ use super::views::{Health, JobList, JobView, VolumeView};
     paths(
         upload_volume, create_synthetic, get_volume, delete_volume,
         submit_job, list_jobs, get_job, cancel_job,
-        job_image, job_depth, job_normal, job_stats,
+        job_image, job_depth, job_normal, job_stats, job_animation,
+        frame_image, frame_depth, frame_normal,
         healthz, readyz, openapi_document, metrics
     ),
     components(schemas(VolumeView, JobView, JobList, JobStatus, Health, ErrorBody, ErrorDetail)),

@@ -215,7 +215,7 @@ mod tests {
         assert!(inline.stats.cached.is_empty(), "{:?}", inline.stats.cached);
         let stored = run(&scene(&format!("\"{id}\""), ""));
         assert_eq!(stored.stats.cached, ["resample", "surface"]);
-        assert_eq!(stored.frame, inline.frame);
+        assert_eq!(stored.frames, inline.frames);
         assert_eq!(stored.stats.errors, inline.stats.errors);
         let at_05 = run(&scene(&format!("\"{id}\""), r#""iso": 0.5,"#));
         assert_eq!(at_05.stats.cached, ["resample"]);

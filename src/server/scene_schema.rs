@@ -8,6 +8,7 @@ use utoipa::openapi::schema::{
 use utoipa::openapi::{Ref, RefOr};
 
 use crate::job::reconstruction::ReconstructionFilter;
+use crate::job::views::MAX_VIEWS;
 
 pub const SCENE: &str = "Scene";
 pub const SYNTHETIC: &str = "Synthetic";
@@ -170,8 +171,9 @@ pub fn scene() -> Schema {
     );
     let outputs = ArrayBuilder::new()
         .items(items(one_of_strings(
-            &["color", "depth", "normal"],
-            "image.png, depth.npy, normal.npy",
+            &["color", "depth", "normal", "animation"],
+            "image.png, depth.npy, normal.npy (per frame), animation.png (the colour frames \
+             as an animated PNG)",
         )))
         .unique_items(true)
         .description(Some("default [\"color\"]"));
@@ -237,39 +239,36 @@ pub fn scene() -> Schema {
                     "default line (the paper's)",
                 )),
             ),
+            ("camera", s(camera())),
             (
-                "camera",
+                "cameras",
+                s(ArrayBuilder::new()
+                    .items(items(camera()))
+                    .min_items(Some(1))
+                    .max_items(Some(MAX_VIEWS))
+                    .description(Some(
+                        "several views instead of `camera`, rendered from one surface: \
+                         frame k is cameras[k] (image_KKKK.png, …)",
+                    ))
+                    .into()),
+            ),
+            (
+                "orbit",
                 s(object(
-                    "the camera: rays from `eye` through the image towards `target`",
+                    "with `camera`: frame k of N turns the eye about `target` around `up` \
+                     by k·degrees/N (right-handed; frame 0 is the camera; a full turn does \
+                     not repeat its first frame)",
                     vec![
-                        ("eye", s(vec3("ray origin"))),
-                        ("target", s(vec3("looked at"))),
-                        ("up", s(vec3("default [0, 0, 1]"))),
                         (
-                            "projection",
-                            s(one_of_strings(
-                                &["perspective", "orthographic"],
-                                "default perspective",
-                            )),
+                            "frames",
+                            s(of_type(Type::Integer, "views, 1 to 360")
+                                .minimum(Some(1))
+                                .maximum(Some(MAX_VIEWS as f64))
+                                .into()),
                         ),
-                        (
-                            "fov_deg",
-                            s(positive("perspective: vertical angle (default 30)")),
-                        ),
-                        (
-                            "height",
-                            s(positive("orthographic: view height, world units")),
-                        ),
-                        (
-                            "space",
-                            s(one_of_strings(
-                                &["world", "scanner"],
-                                "default world; scanner: eye, target, up and the lights in \
-                                 the volume's scanner RAS space (mm)",
-                            )),
-                        ),
+                        ("degrees", s(number("the whole turn, finite (default 360)"))),
                     ],
-                    &["eye", "target"],
+                    &["frames"],
                 )),
             ),
             (
@@ -312,7 +311,43 @@ pub fn scene() -> Schema {
                 s(of_type(Type::Boolean, "shadow rays towards each light").into()),
             ),
         ],
-        &["volume", "camera", "image"],
+        &["volume", "image"],
+    )
+}
+
+/// One view's camera (`camera`, and each of `cameras`).
+fn camera() -> Schema {
+    object(
+        "the camera: rays from `eye` through the image towards `target`",
+        vec![
+            ("eye", s(vec3("ray origin"))),
+            ("target", s(vec3("looked at"))),
+            ("up", s(vec3("default [0, 0, 1]"))),
+            (
+                "projection",
+                s(one_of_strings(
+                    &["perspective", "orthographic"],
+                    "default perspective",
+                )),
+            ),
+            (
+                "fov_deg",
+                s(positive("perspective: vertical angle (default 30)")),
+            ),
+            (
+                "height",
+                s(positive("orthographic: view height, world units")),
+            ),
+            (
+                "space",
+                s(one_of_strings(
+                    &["world", "scanner"],
+                    "default world; scanner: eye, target, up and the lights in \
+                     the volume's scanner RAS space (mm)",
+                )),
+            ),
+        ],
+        &["eye", "target"],
     )
 }
 
@@ -339,6 +374,7 @@ mod tests {
         let text = r#"{"volume": {"synthetic": {"kind": "torus", "size": [8, 8, 8]}},
             "camera": {"eye": [9, 9, 9], "target": [3, 3, 3], "projection": "orthographic",
                        "height": 4},
+            "orbit": {"frames": 2, "degrees": 90},
             "image": {"width": 4, "height": 4},
             "lights": [{"direction": [0, 0, 1]}]}"#;
         let scene = serde_json::to_value(Scene::from_json(text).unwrap()).unwrap();

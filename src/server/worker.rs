@@ -11,7 +11,6 @@ use std::thread::JoinHandle;
 use std::time::Instant;
 
 use crate::job::{JobError, JobOutput, Progress, Scene};
-use crate::render::outputs::{DEPTH_FILE, IMAGE_FILE, NORMAL_FILE};
 
 use super::error::StoreError;
 use super::runner::{run_job, RunError};
@@ -187,29 +186,22 @@ fn claim(state: &AppState, id: &str) -> Result<Option<JobRecord>, StoreError> {
     state.store.job(id)
 }
 
-/// Writes the frame's files; returns stats.json.
+/// Writes the frames' files (and the animation) as the job's blobs, by the names the
+/// command line gives them; returns stats.json.
 fn save_results(state: &AppState, id: &str, output: &JobOutput) -> Result<String, String> {
-    let frame = &output.frame;
-    let png = frame.png_bytes().map_err(|e| e.to_string())?;
-    let put = |file: &str, bytes: &[u8]| {
+    output.put_files(&mut |file: &str, bytes: &[u8]| {
         state
             .blobs
             .put(&JobRecord::result_key(id, file), bytes)
             .map_err(|e| e.to_string())
-    };
-    put(IMAGE_FILE, &png)?;
-    if let Some(depth) = frame.depth_npy().map_err(|e| e.to_string())? {
-        put(DEPTH_FILE, &depth)?;
-    }
-    if let Some(normal) = frame.normal_npy().map_err(|e| e.to_string())? {
-        put(NORMAL_FILE, &normal)?;
-    }
+    })?;
     serde_json::to_string(&output.stats).map_err(|e| e.to_string())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::outputs::IMAGE_FILE;
     use crate::server::{open, Config};
 
     const SCENE: &str = r#"{"volume": {"synthetic": {"kind": "sphere", "size": [12, 12, 12]}},

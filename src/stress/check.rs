@@ -5,6 +5,7 @@
 
 use crate::geometry::length;
 use crate::job::{JobOutput, VolumeInput};
+use crate::render::Frame;
 
 /// Which pixels must be hit.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,37 +58,10 @@ pub fn step_bound(input: &VolumeInput, spacing: f64) -> f64 {
 /// Problems with the job's output (empty: it passed).
 pub fn check_output(output: &JobOutput, input: &VolumeInput, tol: &Tolerance) -> Vec<String> {
     let mut problems = Vec::new();
-    let frame = &output.frame;
-    let pixels = frame.width as usize * frame.height as usize;
-    if frame.color.len() != pixels {
-        problems.push(format!(
-            "colour has {} pixels, expected {pixels}",
-            frame.color.len()
-        ));
-    }
-    if let Some(depth) = &frame.depth {
-        if let Some((k, d)) = depth
-            .iter()
-            .enumerate()
-            .find(|(_, d)| d.is_nan() || **d < 0.0 || **d == f32::NEG_INFINITY)
-        {
-            problems.push(format!("depth[{k}] = {d}: expected ≥ 0, finite or +inf"));
-        }
-        if let Some(normal) = &frame.normal {
-            let bad = depth.iter().zip(normal).enumerate().find(|(_, (d, n))| {
-                let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-                if d.is_finite() {
-                    (len - 1.0).abs().is_nan() || (len - 1.0).abs() >= 1e-3
-                } else {
-                    **n != [0.0; 3]
-                }
-            });
-            if let Some((k, (d, n))) = bad {
-                problems.push(format!(
-                    "normal[{k}] = {n:?} at depth {d}: expected a unit normal at a hit, 0 at a miss"
-                ));
-            }
-        }
+    let mut pixels = 0;
+    for frame in &output.frames {
+        pixels += frame.width as usize * frame.height as usize;
+        problems.extend(frame_problems(frame));
     }
     problems.extend(stats_problems(output));
     let stats = &output.stats;
@@ -119,6 +93,43 @@ pub fn check_output(output: &JobOutput, input: &VolumeInput, tol: &Tolerance) ->
         for (name, value, limit) in over {
             if value.is_nan() || value > limit {
                 problems.push(format!("{name} = {value:.4}, over the tolerance {limit}"));
+            }
+        }
+    }
+    problems
+}
+
+/// Problems with one frame's buffers.
+fn frame_problems(frame: &Frame) -> Vec<String> {
+    let mut problems = Vec::new();
+    let pixels = frame.width as usize * frame.height as usize;
+    if frame.color.len() != pixels {
+        problems.push(format!(
+            "colour has {} pixels, expected {pixels}",
+            frame.color.len()
+        ));
+    }
+    if let Some(depth) = &frame.depth {
+        if let Some((k, d)) = depth
+            .iter()
+            .enumerate()
+            .find(|(_, d)| d.is_nan() || **d < 0.0 || **d == f32::NEG_INFINITY)
+        {
+            problems.push(format!("depth[{k}] = {d}: expected ≥ 0, finite or +inf"));
+        }
+        if let Some(normal) = &frame.normal {
+            let bad = depth.iter().zip(normal).enumerate().find(|(_, (d, n))| {
+                let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+                if d.is_finite() {
+                    (len - 1.0).abs().is_nan() || (len - 1.0).abs() >= 1e-3
+                } else {
+                    **n != [0.0; 3]
+                }
+            });
+            if let Some((k, (d, n))) = bad {
+                problems.push(format!(
+                    "normal[{k}] = {n:?} at depth {d}: expected a unit normal at a hit, 0 at a miss"
+                ));
             }
         }
     }

@@ -58,9 +58,9 @@ fn camera_vectors_agree_with_the_analytic_hits() {
         let mut scene = case["scene"].clone();
         scene["outputs"] = json!(["color", "depth", "normal"]);
         let out = render(scene);
-        let w = out.frame.width as usize;
-        let depth = out.frame.depth.as_ref().unwrap();
-        let normal = out.frame.normal.as_ref().unwrap();
+        let w = out.frames[0].width as usize;
+        let depth = out.frames[0].depth.as_ref().unwrap();
+        let normal = out.frames[0].normal.as_ref().unwrap();
         for px in case["pixels"].as_array().unwrap() {
             let (i, j) = (
                 px["pixel"][0].as_u64().unwrap() as usize,
@@ -222,7 +222,7 @@ fn output_does_not_depend_on_the_thread_count() {
                     .num_threads(n)
                     .build()
                     .unwrap();
-                pool.install(|| render(s.clone()).frame)
+                pool.install(|| render(s.clone()).frames.remove(0))
             })
             .collect();
         assert_eq!(frames[0], frames[1]);

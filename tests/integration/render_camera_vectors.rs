@@ -68,7 +68,7 @@ fn camera_and_first_hits_match_the_shared_vectors() {
     let mut checked = 0;
     for entry in scenes {
         let scene = Scene::from_json(&entry["scene"].to_string()).unwrap();
-        let camera = Camera::new(&scene.camera, scene.image.width, scene.image.height).unwrap();
+        let camera = Camera::new(&scene.views()[0], scene.image.width, scene.image.height).unwrap();
         let (centre, radius) = sphere(&scene);
         let mut hits = 0;
         for px in entry["pixels"].as_array().unwrap() {
@@ -111,7 +111,7 @@ fn sub_pixel_rays_pass_between_neighbouring_centres() {
     let data = vectors();
     for entry in data["scenes"].as_array().unwrap() {
         let scene = Scene::from_json(&entry["scene"].to_string()).unwrap();
-        let camera = Camera::new(&scene.camera, scene.image.width, scene.image.height).unwrap();
+        let camera = Camera::new(&scene.views()[0], scene.image.width, scene.image.height).unwrap();
         let a = camera.pixel_ray(3, 4);
         let b = camera.pixel_ray(4, 5);
         let mid = camera.ray_at(4.0, 5.0);

@@ -37,12 +37,12 @@ fn adaptive_antialiasing_supersamples_only_edges() {
     ));
     let n = 96 * 96;
     let changed = (0..n)
-        .filter(|&k| plain.frame.color[k] != adaptive.frame.color[k])
+        .filter(|&k| plain.frames[0].color[k] != adaptive.frames[0].color[k])
         .count();
     assert!(changed > 50 && changed < n / 4, "{changed} pixels changed");
     // Pixels the adaptive pass left alone are the plain render's.
     let edges = (0..n)
-        .filter(|&k| full.frame.color[k] != plain.frame.color[k])
+        .filter(|&k| full.frames[0].color[k] != plain.frames[0].color[k])
         .count();
     assert!(edges > changed / 2);
     // More rays than one per pixel, far fewer than 16.
@@ -57,7 +57,7 @@ fn shadows_only_darken_and_a_convex_object_casts_none_on_itself() {
     let lit = render(&torus(json!({"lights": low})));
     let shadowed = render(&torus(json!({"lights": low, "shadows": true})));
     let mut darker = 0;
-    for (a, b) in lit.frame.color.iter().zip(&shadowed.frame.color) {
+    for (a, b) in lit.frames[0].color.iter().zip(&shadowed.frames[0].color) {
         assert!(luminance(*b) <= luminance(*a));
         darker += (luminance(*b) < luminance(*a)) as usize;
     }
@@ -75,7 +75,7 @@ fn shadows_only_darken_and_a_convex_object_casts_none_on_itself() {
         }))
     };
     // No shadow acne: a sphere lit from any side does not shadow itself.
-    assert_eq!(sphere(false).frame.color, sphere(true).frame.color);
+    assert_eq!(sphere(false).frames[0].color, sphere(true).frames[0].color);
 }
 
 #[test]
@@ -85,7 +85,7 @@ fn stats_say_what_was_skipped() {
     assert!(skipped["resample"].contains("synthetic"));
     assert!(skipped.keys().any(|k| k.starts_with("buffers")));
     assert!(skipped["tracing"].contains("missed"));
-    assert!(out.frame.depth.is_none() && out.frame.normal.is_none());
+    assert!(out.frames[0].depth.is_none() && out.frames[0].normal.is_none());
     assert!(out.stats.errors.is_some());
     let json = serde_json::to_value(&out.stats).unwrap();
     for key in [
@@ -148,7 +148,7 @@ fn raw_files_are_resampled_or_used_as_they_are() {
             "{kind}"
         );
         assert!(out.stats.errors.is_none());
-        let depth = out.frame.depth.unwrap();
+        let depth = out.frames[0].depth.clone().unwrap();
         // The centre pixel sees the sphere's near side: |eye − centre| − 12.
         let centre = depth[32 * 64 + 32] as f64;
         let eye_dist =
@@ -198,7 +198,7 @@ fn lattice_files_render_without_resampling() {
     assert!(out.stats.skipped["resample"].contains("already"));
     // A lattice volume has its own reconstruction: the gradient estimator reads it.
     assert!(!out.stats.skipped.contains_key("gradient"));
-    let centre = out.frame.depth.unwrap()[24 * 48 + 24] as f64;
+    let centre = out.frames[0].depth.clone().unwrap()[24 * 48 + 24] as f64;
     let eye_dist = ((70.0f64 - 17.0).powi(2) + 67.0f64.powi(2) + 28.0f64.powi(2)).sqrt();
     let error = (centre - (eye_dist - 10.0)).abs();
     println!("BCC lattice file sphere: centre depth error {error:.4}");
@@ -236,9 +236,9 @@ fn a_synthetic_volume_renders_as_its_samples_in_a_file() {
     std::fs::remove_dir_all(&dir).ok();
     assert!(from_spec.stats.hits > 500, "{:?}", from_spec.stats.hits);
     assert_eq!(
-        from_spec.frame.png_bytes().unwrap(),
-        from_file.frame.png_bytes().unwrap()
+        from_spec.frames[0].png_bytes().unwrap(),
+        from_file.frames[0].png_bytes().unwrap()
     );
-    assert_eq!(from_spec.frame.depth, from_file.frame.depth);
-    assert_eq!(from_spec.frame.normal, from_file.frame.normal);
+    assert_eq!(from_spec.frames[0].depth, from_file.frames[0].depth);
+    assert_eq!(from_spec.frames[0].normal, from_file.frames[0].normal);
 }

@@ -19,7 +19,7 @@ fn check(scene: Value, rays_per_pixel: usize) -> (usize, usize, bool) {
     let (volume, _) = lattice_volume(&input, &scene, Cancel::NEVER).unwrap();
     let surface = build_surface(&input, &volume, &scene, Cancel::NEVER).unwrap();
     let (w, h) = (scene.image.width, scene.image.height);
-    let camera = Camera::new(&scene.camera, w, h).unwrap();
+    let camera = Camera::new(&scene.views()[0], w, h).unwrap();
     let footprint =
         BlockFootprint::new(&surface, &camera, rays_per_pixel).expect("the eye is well outside");
     let finder = HitFinder::new(&surface, scene.tracer);
@@ -97,6 +97,6 @@ fn no_footprint_for_an_eye_among_the_blocks() {
     let input = load_volume(&scene.volume).unwrap();
     let (volume, _) = lattice_volume(&input, &scene, Cancel::NEVER).unwrap();
     let surface = build_surface(&input, &volume, &scene, Cancel::NEVER).unwrap();
-    let camera = Camera::new(&scene.camera, 16, 16).unwrap();
+    let camera = Camera::new(&scene.views()[0], 16, 16).unwrap();
     assert!(BlockFootprint::new(&surface, &camera, 1).is_none());
 }

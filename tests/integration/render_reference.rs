@@ -29,7 +29,7 @@ fn latticeray_frame(input: &VolumeInput, kind: &str, density: f64, size: u32) ->
         "outputs": ["color", "depth", "normal"]
     });
     let scene = Scene::from_json(&scene.to_string()).unwrap();
-    run(&scene, input, &|_| true).unwrap().frame
+    run(&scene, input, &|_| true).unwrap().frames.remove(0)
 }
 
 /// Marschner–Lobb 41³ as raw f32 samples on CC: latticeray on CC ρ1, BCC ρ2 and FCC ρ2

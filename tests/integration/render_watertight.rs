@@ -127,7 +127,7 @@ fn pass_through(
 
 fn render(scene: &Value, input: &VolumeInput) -> Frame {
     let scene = Scene::from_json(&scene.to_string()).unwrap();
-    run(&scene, input, &|_| true).unwrap().frame
+    run(&scene, input, &|_| true).unwrap().frames.remove(0)
 }
 
 fn assert_watertight(what: &str, p: &PassThrough, checked: usize) {

@@ -120,7 +120,10 @@ fn scene(path: &Path, eye: [f64; 3], target: [f64; 3], space: &str) -> Scene {
 
 fn render(scene: &Scene) -> Frame {
     let input = load_volume(&scene.volume).expect("volume");
-    run(scene, &input, &|_| true).expect("render").frame
+    run(scene, &input, &|_| true)
+        .expect("render")
+        .frames
+        .remove(0)
 }
 
 /// The scanner-space camera every placement is seen from.

@@ -49,10 +49,10 @@ fn shared_scenes_parse() {
         .iter()
         .map(|e| Scene::from_json(&e["scene"].to_string()).unwrap())
         .collect();
-    assert_eq!(scenes[0].camera.projection, Projection::Perspective);
-    assert_eq!(scenes[0].camera.fov_deg, Some(35.0));
-    assert_eq!(scenes[1].camera.projection, Projection::Orthographic);
-    assert_eq!(scenes[1].camera.height, Some(30.0));
+    assert_eq!(scenes[0].views()[0].projection, Projection::Perspective);
+    assert_eq!(scenes[0].views()[0].fov_deg, Some(35.0));
+    assert_eq!(scenes[1].views()[0].projection, Projection::Orthographic);
+    assert_eq!(scenes[1].views()[0].height, Some(30.0));
     assert_eq!((scenes[1].image.width, scenes[1].image.height), (30, 40));
 }
 
@@ -92,7 +92,7 @@ fn defaults() {
     assert_eq!(s.material.diffuse, Material::default().diffuse);
     let no_up = with("camera", json!({"eye": [0, -5, 0], "target": [0, 0, 0]}));
     let s = Scene::from_json(&no_up.to_string()).unwrap();
-    assert_eq!(s.camera.up, [0.0, 0.0, 1.0]);
+    assert_eq!(s.views()[0].up, [0.0, 0.0, 1.0]);
 }
 
 #[test]
@@ -210,7 +210,10 @@ fn missing_and_mistyped_fields_are_named() {
     let mut no_camera = base();
     no_camera.as_object_mut().unwrap().remove("camera");
     let err = error(&no_camera);
-    assert!(err.contains("missing field `camera`"), "{err}");
+    assert!(
+        err.contains("`camera`") && err.contains("missing") && err.contains("`cameras`"),
+        "{err}"
+    );
     let err = error(&with("image", json!({"width": 4})));
     assert!(
         err.contains("`image`") && err.contains("missing field `height`"),

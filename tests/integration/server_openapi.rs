@@ -30,6 +30,10 @@ fn committed_openapi_matches_the_code() {
         "/v1/jobs/{id}/depth.npy",
         "/v1/jobs/{id}/normal.npy",
         "/v1/jobs/{id}/stats",
+        "/v1/jobs/{id}/animation.png",
+        "/v1/jobs/{id}/frames/{k}/image.png",
+        "/v1/jobs/{id}/frames/{k}/depth.npy",
+        "/v1/jobs/{id}/frames/{k}/normal.npy",
         "/healthz",
         "/readyz",
         "/openapi.json",
@@ -128,6 +132,14 @@ fn server_openapi_examples_run_against_the_live_server() {
             &job_id
         };
         let mut target = path.replace("{id}", id);
+        for p in params
+            .iter()
+            .filter(|p| p["in"] == "path" && p["name"] != "id")
+        {
+            let name = p["name"].as_str().unwrap_or_default();
+            let value = p["example"].to_string();
+            target = target.replace(&format!("{{{name}}}"), &value);
+        }
         if !query.is_empty() {
             target = format!("{target}?{}", query.join("&"));
         }
@@ -167,5 +179,5 @@ fn server_openapi_examples_run_against_the_live_server() {
             job_id = r.json()["id"].as_str().unwrap_or_default().to_string();
         }
     }
-    assert!(operations.len() >= 16, "{} operations", operations.len());
+    assert!(operations.len() >= 20, "{} operations", operations.len());
 }

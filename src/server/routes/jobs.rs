@@ -12,6 +12,7 @@ use utoipa::IntoParams;
 
 use super::volumes::parse_synthetic;
 use super::{blocking, checked_id, IdPath};
+use crate::job::files::frame_file;
 use crate::job::scene::VolumeSpec;
 use crate::job::Scene;
 use crate::render::outputs::{DEPTH_FILE, IMAGE_FILE, NORMAL_FILE};
@@ -132,13 +133,15 @@ fn accepted(view: JobView) -> Response {
                        job submitted with it (even while the queue is full).")),
     request_body(content = Object, content_type = "application/json",
         description = "The scene to render (schema Scene); `volume` is a volume id or \
-                       {\"synthetic\": {…}}. Unknown fields are errors naming the field.",
+                       {\"synthetic\": {…}}; `camera` (one view), `cameras` or `camera` with \
+                       `orbit` (several). Unknown fields are errors naming the field.",
         example = json!({
             "volume": {"synthetic": {"kind": "sphere", "size": [32, 32, 32], "radius": 10.0}},
             "lattice": {"kind": "bcc", "density": 1.0},
             "camera": {"eye": [60, 40, 30], "target": [15.5, 15.5, 15.5]},
+            "orbit": {"frames": 4, "degrees": 360},
             "image": {"width": 32, "height": 32},
-            "outputs": ["color", "depth", "normal"]
+            "outputs": ["color", "depth", "normal", "animation"]
         })),
     responses(
         (status = 202, description = "Queued; Location is the job.", body = JobView),
@@ -352,23 +355,58 @@ async fn succeeded_job(state: &Arc<AppState>, id: String) -> Result<JobRecord, A
     Ok(job)
 }
 
-async fn result_file(
+/// Which of a job's result files a route serves: a file of frame k (`image.png`,
+/// `depth.npy`, `normal.npy`), or one of the whole job (`animation.png`).
+#[derive(Debug, Clone, Copy)]
+pub(super) enum ResultFile {
+    Frame(usize, &'static str),
+    Job(&'static str),
+}
+
+/// A succeeded job's result file; 404 for a frame the job does not have, or an output
+/// its scene did not ask for (`output` names it).
+pub(super) async fn result_file(
     state: Arc<AppState>,
     id: String,
-    file: &'static str,
+    file: ResultFile,
     output: &'static str,
     content_type: &'static str,
 ) -> Result<Response, ApiError> {
     let job = succeeded_job(&state, id).await?;
+    let scene = Scene::from_json(&job.scene).map_err(|e| {
+        ApiError::internal(format!(
+            "job {} has a stored scene that does not parse: {e}",
+            job.id
+        ))
+    })?;
+    let name = match file {
+        ResultFile::Frame(k, name) => {
+            let count = scene.views().len();
+            if k >= count {
+                return Err(ApiError::new(
+                    StatusCode::NOT_FOUND,
+                    "frame_not_found",
+                    format!(
+                        "job {} has {count} frame{} (0 to {}); there is no frame {k}",
+                        job.id,
+                        if count == 1 { "" } else { "s" },
+                        count.saturating_sub(1)
+                    ),
+                ));
+            }
+            frame_file(name, k, scene.numbered_frames())
+        }
+        ResultFile::Job(name) => name.to_string(),
+    };
     let bytes = blocking(&state, move |s| {
         s.blobs
-            .get(&JobRecord::result_key(&job.id, file))?
+            .get(&JobRecord::result_key(&job.id, &name))?
             .ok_or_else(|| {
                 ApiError::new(
                     StatusCode::NOT_FOUND,
                     "not_asked",
                     format!(
-                        "job {} has no {file}: its scene's `outputs` did not ask for \"{output}\"",
+                        "job {} has no {name}: its scene's `outputs` did not ask for \"{output}\"",
                         job.id
                     ),
                 )
@@ -378,7 +416,7 @@ async fn result_file(
     Ok(([(header::CONTENT_TYPE, content_type)], Body::from(bytes)).into_response())
 }
 
-/// The rendered image (RGB8 PNG).
+/// The rendered image (RGB8 PNG); of frame 0 in a job of several views.
 #[utoipa::path(get, path = "/v1/jobs/{id}/image.png", tag = "jobs",
     params(("id" = String, Path, description = "Job id `job_…`.")),
     responses(
@@ -390,10 +428,18 @@ pub async fn job_image(
     State(state): State<Arc<AppState>>,
     IdPath(id): IdPath,
 ) -> Result<Response, ApiError> {
-    result_file(state, id, IMAGE_FILE, "color", "image/png").await
+    result_file(
+        state,
+        id,
+        ResultFile::Frame(0, IMAGE_FILE),
+        "color",
+        "image/png",
+    )
+    .await
 }
 
-/// Depth of the centre ray's first hit, float32 (H, W), +inf for a miss.
+/// Depth of the centre ray's first hit, float32 (H, W), +inf for a miss; of frame 0 in a
+/// job of several views.
 #[utoipa::path(get, path = "/v1/jobs/{id}/depth.npy", tag = "jobs",
     params(("id" = String, Path, description = "Job id `job_…`.")),
     responses(
@@ -406,10 +452,18 @@ pub async fn job_depth(
     State(state): State<Arc<AppState>>,
     IdPath(id): IdPath,
 ) -> Result<Response, ApiError> {
-    result_file(state, id, DEPTH_FILE, "depth", "application/octet-stream").await
+    result_file(
+        state,
+        id,
+        ResultFile::Frame(0, DEPTH_FILE),
+        "depth",
+        "application/octet-stream",
+    )
+    .await
 }
 
-/// World-space unit normal at the centre ray's hit, float32 (H, W, 3), 0 for a miss.
+/// World-space unit normal at the centre ray's hit, float32 (H, W, 3), 0 for a miss; of
+/// frame 0 in a job of several views.
 #[utoipa::path(get, path = "/v1/jobs/{id}/normal.npy", tag = "jobs",
     params(("id" = String, Path, description = "Job id `job_…`.")),
     responses(
@@ -422,7 +476,14 @@ pub async fn job_normal(
     State(state): State<Arc<AppState>>,
     IdPath(id): IdPath,
 ) -> Result<Response, ApiError> {
-    result_file(state, id, NORMAL_FILE, "normal", "application/octet-stream").await
+    result_file(
+        state,
+        id,
+        ResultFile::Frame(0, NORMAL_FILE),
+        "normal",
+        "application/octet-stream",
+    )
+    .await
 }
 
 /// stats.json: timings, cached stages, skipped stages, counts, errors against the

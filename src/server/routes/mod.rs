@@ -2,6 +2,7 @@
 //! unknown routes and methods, one tracing span per request (with its request id), CORS
 //! for the configured origins.
 
+mod frames;
 mod jobs;
 mod system;
 mod volumes;
@@ -26,6 +27,10 @@ use tracing::Level;
 use super::error::ApiError;
 use super::state::AppState;
 
+pub use frames::__path_frame_depth;
+pub use frames::__path_frame_image;
+pub use frames::__path_frame_normal;
+pub use frames::__path_job_animation;
 pub use jobs::__path_cancel_job;
 pub use jobs::__path_get_job;
 pub use jobs::__path_job_depth;
@@ -57,6 +62,19 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/v1/jobs/{id}/depth.npy", get(jobs::job_depth))
         .route("/v1/jobs/{id}/normal.npy", get(jobs::job_normal))
         .route("/v1/jobs/{id}/stats", get(jobs::job_stats))
+        .route("/v1/jobs/{id}/animation.png", get(frames::job_animation))
+        .route(
+            "/v1/jobs/{id}/frames/{k}/image.png",
+            get(frames::frame_image),
+        )
+        .route(
+            "/v1/jobs/{id}/frames/{k}/depth.npy",
+            get(frames::frame_depth),
+        )
+        .route(
+            "/v1/jobs/{id}/frames/{k}/normal.npy",
+            get(frames::frame_normal),
+        )
         .route("/metrics", get(system::metrics))
         .route_layer(middleware::from_fn_with_state(state.clone(), require_token));
     Router::new()
