@@ -176,9 +176,12 @@ fn the_errors_of_several_views_pool_their_pixels() {
     assert!((two.normal_mean_deg - one.normal_mean_deg).abs() < 1e-9);
 }
 
-/// The progress values a job of 4 frames asks about, answering false from `stop` on.
-fn progress_until(stop: f64) -> (Result<JobOutput, JobError>, Vec<f64>) {
-    let s = parse(&scene(orbit(4), json!(["color"])));
+/// The progress values a job of `frames` frames of `side`² pixels asks about, answering
+/// false from `stop` on.
+fn progress_until(frames: u32, side: u32, stop: f64) -> (Result<JobOutput, JobError>, Vec<f64>) {
+    let mut s = scene(orbit(frames), json!(["color"]));
+    s["image"] = json!({"width": side, "height": side});
+    let s = parse(&s);
     let input = load_volume(&s.volume).unwrap();
     let seen = Mutex::new(Vec::new());
     let result = run(&s, &input, &|f| {
@@ -188,35 +191,35 @@ fn progress_until(stop: f64) -> (Result<JobOutput, JobError>, Vec<f64>) {
     (result, seen.into_inner().unwrap())
 }
 
-/// Where frame k of 4 starts in the job's progress.
-fn frame_start(k: f64) -> f64 {
-    0.4 + 0.55 * k / 4.0
+/// Where frame k of n starts in the job's progress.
+fn frame_start(k: f64, n: f64) -> f64 {
+    0.4 + 0.55 * k / n
 }
 
 #[test]
 fn progress_counts_frames_and_cancel_stops_between_and_inside_them() {
-    let (done, seen) = progress_until(f64::INFINITY);
+    let (done, seen) = progress_until(4, 48, f64::INFINITY);
     assert!(done.is_ok());
     for k in 0..4 {
-        let start = frame_start(k as f64);
+        let start = frame_start(k as f64, 4.0);
         assert!(
             seen.iter().any(|f| (f - start).abs() < 1e-12),
             "frame {k}: {seen:?}"
         );
     }
-    let mut sorted = seen.clone();
-    sorted.dedup();
-    assert!(sorted.windows(2).all(|w| w[0] <= w[1] + 1e-12), "{seen:?}");
+    assert!(seen.windows(2).all(|w| w[0] <= w[1] + 1e-12), "{seen:?}");
     // Between frames: refused at frame 2's start, nothing of frame 2 or later is rendered.
-    let (between, seen) = progress_until(frame_start(2.0) - 1e-9);
+    let (between, seen) = progress_until(4, 48, frame_start(2.0, 4.0) - 1e-9);
     assert!(matches!(between, Err(JobError::Cancelled)), "{between:?}");
     let last = seen.iter().copied().fold(0.0, f64::max);
-    assert!(last < frame_start(2.0) + 1e-6, "{last} {seen:?}");
-    // Inside a frame: refused half-way through frame 1, frame 2 never starts.
-    let (inside, seen) = progress_until(frame_start(1.5));
+    assert!(last < frame_start(2.0, 4.0) + 1e-9, "{last} {seen:?}");
+    // Inside a frame: 272² pixels are 17 strips of tiles, rendered in two batches; refused
+    // after the first batch of frame 0, the job stops before frame 0 ends.
+    let (inside, seen) = progress_until(2, 272, frame_start(0.5, 2.0));
     assert!(matches!(inside, Err(JobError::Cancelled)), "{inside:?}");
     let last = seen.iter().copied().fold(0.0, f64::max);
-    assert!(last < frame_start(2.0), "{last} {seen:?}");
+    assert!(last > frame_start(0.5, 2.0), "{last} {seen:?}");
+    assert!(last < frame_start(1.0, 2.0) - 1e-9, "{last} {seen:?}");
 }
 
 fn decode_png(bytes: &[u8]) -> Vec<u8> {

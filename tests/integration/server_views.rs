@@ -7,7 +7,7 @@ use serde_json::{json, Value};
 use crate::support::server::*;
 
 fn orbit_scene(frames: u32, outputs: Value) -> Value {
-    let mut s = scene(sphere24(), [60.0, 30.0, 40.0], 24, 24);
+    let mut s = scene(json!({"synthetic": sphere24()}), [60.0, 30.0, 40.0], 24, 24);
     s["volume"] = json!({"synthetic": {"kind": "sphere", "size": [24, 24, 24], "radius": 5.0,
                                        "center": [8, 12, 12]}});
     s["orbit"] = json!({"frames": frames});
@@ -71,7 +71,10 @@ fn each_frame_is_served_and_a_frame_out_of_range_is_a_404() {
     assert_eq!(stats["frames"].as_array().map(Vec::len), Some(3), "{stats}");
 
     // A job of one camera: its frame 0 is its image, and it has no animation unasked.
-    let single = finished(addr, &scene(sphere24(), [60.0, 30.0, 40.0], 24, 24));
+    let single = finished(
+        addr,
+        &scene(json!({"synthetic": sphere24()}), [60.0, 30.0, 40.0], 24, 24),
+    );
     let image = get(addr, &format!("/v1/jobs/{single}/image.png"));
     assert_eq!(image.status, 200);
     let frame0 = get(addr, &format!("/v1/jobs/{single}/frames/0/image.png"));
@@ -88,7 +91,7 @@ fn each_frame_is_served_and_a_frame_out_of_range_is_a_404() {
 fn bad_combinations_of_views_are_400s_naming_the_field() {
     let server = TestServer::start("views-bad", |_| {});
     let addr = server.addr;
-    let base = scene(sphere24(), [60.0, 30.0, 40.0], 24, 24);
+    let base = scene(json!({"synthetic": sphere24()}), [60.0, 30.0, 40.0], 24, 24);
     let camera = base["camera"].clone();
     let many: Vec<Value> = (0..361).map(|_| camera.clone()).collect();
     let cases: [(Value, &str); 5] = [
