@@ -60,6 +60,14 @@ fn kill_9_during_a_job_loses_nothing() {
     let finished = submit(addr, &scene(json!(vol), [40.0, 30.0, 20.0], 16, 16));
     assert_eq!(wait_finished(addr, &finished)["status"], "succeeded");
     let before = get(addr, &format!("/v1/jobs/{finished}/image.png")).body;
+    // A job of several views keeps every frame's file.
+    let mut turn = scene(json!(vol), [40.0, 30.0, 20.0], 16, 16);
+    turn["orbit"] = json!({"frames": 3});
+    let views = submit(addr, &turn);
+    assert_eq!(wait_finished(addr, &views)["status"], "succeeded");
+    let last_frame = format!("/v1/jobs/{views}/frames/2/image.png");
+    let frame_before = get(addr, &last_frame);
+    assert_eq!(frame_before.status, 200);
 
     let mut slow = scene(
         json!({"synthetic": {"kind": "torus", "size": [48, 48, 48]}}),
@@ -70,7 +78,10 @@ fn kill_9_during_a_job_loses_nothing() {
     slow["camera"]["target"] = json!([23.5, 23.5, 23.5]);
     slow["image"]["antialias"] = json!(3);
     let interrupted = submit(addr, &slow);
-    let waiting = submit(addr, &scene(json!(vol), [11.5, 40.0, 11.5], 16, 16));
+    let mut waiting = scene(json!(vol), [11.5, 40.0, 11.5], 16, 16);
+    waiting["cameras"] = json!([waiting["camera"].clone(), turn["camera"].clone()]);
+    waiting.as_object_mut().unwrap().remove("camera");
+    let waiting = submit(addr, &waiting);
     let seen = wait_for(addr, &interrupted, |s| s != "queued");
     assert_eq!(seen["status"], "running", "too fast to interrupt: {seen}");
     child.kill().expect("SIGKILL");
@@ -86,12 +97,15 @@ fn kill_9_during_a_job_loses_nothing() {
         get(addr, &format!("/v1/jobs/{finished}/image.png")).body,
         before
     );
+    assert_eq!(get(addr, &last_frame).body, frame_before.body);
     for job in [&interrupted, &waiting] {
         let done = wait_finished(addr, job);
         assert_eq!(done["status"], "succeeded", "{done}");
         let png = get(addr, &format!("/v1/jobs/{job}/image.png"));
         assert!(image::load_from_memory(&png.body).is_ok());
     }
+    let second = get(addr, &format!("/v1/jobs/{waiting}/frames/1/image.png"));
+    assert!(image::load_from_memory(&second.body).is_ok());
     child.kill().expect("SIGKILL");
     child.wait().expect("reaped");
     let _ = std::fs::remove_dir_all(&data);
