@@ -432,12 +432,13 @@ impl Scene {
                 ),
             ));
         }
+        // An orbit keeps the eye's distance and angle to `up`, so its frames make views
+        // when its camera does.
         for (k, view) in views.iter().enumerate() {
             if let Err(e) = Camera::new(view, width, height) {
-                let field = match (&self.cameras, &self.orbit) {
-                    (Some(_), _) => format!("cameras[{k}]"),
-                    (None, Some(_)) if k > 0 => format!("orbit (frame {k})"),
-                    _ => "camera".to_string(),
+                let field = match self.cameras {
+                    Some(_) => format!("cameras[{k}]"),
+                    None => "camera".to_string(),
                 };
                 return Err(invalid(field, e));
             }

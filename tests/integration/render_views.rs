@@ -324,6 +324,17 @@ fn every_bad_combination_of_views_is_refused_naming_its_field() {
     for (views, field) in cases {
         assert_eq!(refused_field(views.clone()), field, "{views}");
     }
+    // Over the pixels of the largest single image in all.
+    let mut big = scene(orbit(2), json!(["color"]));
+    big["image"] = json!({"width": 8192, "height": 8192});
+    match Scene::from_json(&big.to_string()) {
+        Err(latticeray::job::scene::SceneError::Invalid { field, .. }) => {
+            assert_eq!(field, "orbit.frames")
+        }
+        other => panic!("{other:?}"),
+    }
+    big["image"] = json!({"width": 8192, "height": 4096});
+    assert!(Scene::from_json(&big.to_string()).is_ok());
     // Non-finite degrees cannot be written in JSON; a huge number overflows to infinity.
     let text = scene(orbit(3), json!(["color"]))
         .to_string()
