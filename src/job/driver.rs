@@ -1,6 +1,7 @@
 //! The staged driver every job runs, on the command line and in the server: resample (the
-//! volume onto the lattice), surface, render. Progress (0.2 after resampling, 0.4 after
-//! the surface, the frame's own progress up to 1), cancellation, timings and the `cached`
+//! volume onto the lattice), surface, then one frame per view. Progress (0.2 after
+//! resampling, 0.4 after the surface, then the frames' share up to 0.95, and 1 for the
+//! caller once it has stored the results), cancellation, timings and the `cached`
 //! and `skipped` stats are defined here once; where a stage's value comes from is the
 //! caller's [`CacheHook`]: the server's keeps values by content key, [`NoCache`]
 //! computes every one.
@@ -236,7 +237,7 @@ impl<'c, C: CacheHook> LazyInput<'c, C> {
     }
 }
 
-/// Runs a scene: each stage from `hook` or computed, then the frame and its stats.
+/// Runs a scene: each stage from `hook` or computed, then the frames and their stats.
 /// `stats.cached` names the stages the cache gave (`skipped` says so too).
 pub fn run_stages<C: CacheHook>(
     scene: &Scene,

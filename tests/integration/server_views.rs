@@ -120,3 +120,31 @@ fn bad_combinations_of_views_are_400s_naming_the_field() {
         );
     }
 }
+
+#[test]
+fn a_job_of_many_views_cancelled_between_frames_stops_there() {
+    let server = TestServer::start("views-cancel", |_| {});
+    let addr = server.addr;
+    let mut turn = orbit_scene(360, json!(["color"]));
+    turn["image"] = json!({"width": 128, "height": 128});
+    let id = submit(addr, &turn);
+    // Past the surface and into the frames: 0.4 + 0.55·k/360 after k frames.
+    let seen = wait_for(addr, &id, |_| true);
+    let start = std::time::Instant::now();
+    let mut progress = seen["progress"].as_f64().unwrap_or(0.0);
+    while progress < 0.41 {
+        assert!(start.elapsed().as_secs() < 60, "never reached the frames");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        progress = get(addr, &format!("/v1/jobs/{id}")).json()["progress"]
+            .as_f64()
+            .unwrap_or(0.0);
+    }
+    let r = request(addr, "DELETE", &format!("/v1/jobs/{id}"), &[], b"");
+    assert_eq!(r.status, 200, "too fast to cancel: {}", r.message());
+    let done = wait_finished(addr, &id);
+    assert_eq!(done["status"], "canceled", "{done}");
+    let after = done["progress"].as_f64().unwrap_or(1.0);
+    assert!(after < 0.9, "went on rendering frames: {done}");
+    let frame = get(addr, &format!("/v1/jobs/{id}/frames/0/image.png"));
+    assert_eq!(frame.status, 409);
+}
