@@ -26,15 +26,17 @@ impl Case {
     /// A surface no frame has used: its local models are still to be fitted. (A clone of
     /// `surface` would carry the models its frames fitted.)
     fn fresh_surface(&self) -> Surface {
-        build_surface(&self.input, &self.volume, &self.scene, Cancel::NEVER).unwrap()
+        build_surface(&self.input, &self.volume, None, &self.scene, Cancel::NEVER).unwrap()
     }
 }
 
 fn prepare(name: &str, scene: Value) -> Case {
     let scene = Scene::from_json(&scene.to_string()).unwrap();
     let input = load_volume(&scene.volume).unwrap();
-    let (volume, _) = lattice_volume(&input, &scene, Cancel::NEVER).unwrap();
-    let surface = build_surface(&input, &volume, &scene, Cancel::NEVER).unwrap();
+    let volume = lattice_volume(&input, &scene, Cancel::NEVER)
+        .unwrap()
+        .volume;
+    let surface = build_surface(&input, &volume, None, &scene, Cancel::NEVER).unwrap();
     Case {
         name: name.to_string(),
         scene,

@@ -35,7 +35,7 @@ fn bench_surface(c: &mut Criterion) {
             band_bytes as f64 / 1048576.0,
             band_bytes as f64 / s.band().len() as f64,
             class_bytes as f64 / 1048576.0,
-            s.fallback_cells
+            s.fallback_cells().unwrap_or(0)
         );
         c.bench_function(&format!("surface/100³→bcc ρ2/{name}"), |b| {
             b.iter(|| Surface::build(&lattice_volume, &source, &params).unwrap())

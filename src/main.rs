@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 use latticeray::bench::{BenchConfig, CellResult};
-use latticeray::job::{load_volume, run, Scene};
+use latticeray::job::{load_volume, run_loaded, Scene};
 use latticeray::lattice::{trace_segment, Lattice, LatticeKind, Tracer};
 use latticeray::render::write_atomic;
 use latticeray::stress::Suite;
@@ -131,7 +131,9 @@ fn render(scene_path: &Path, out: &Path) -> Result<(), String> {
     let text = std::fs::read_to_string(scene_path)
         .map_err(|e| format!("cannot read the scene {}: {e}", scene_path.display()))?;
     let scene = Scene::from_json(&text).map_err(|e| e.to_string())?;
+    let loading = std::time::Instant::now();
     let input = load_volume(&scene.volume).map_err(|e| e.to_string())?;
+    let load_ms = loading.elapsed().as_secs_f64() * 1e3;
     let tty = std::io::stderr().is_terminal();
     let progress = |f: f64| {
         if tty {
@@ -145,7 +147,7 @@ fn render(scene_path: &Path, out: &Path) -> Result<(), String> {
         }
         true
     };
-    let output = run(&scene, &input, &progress).map_err(|e| e.to_string())?;
+    let output = run_loaded(&scene, &input, load_ms, &progress).map_err(|e| e.to_string())?;
     if tty {
         eprintln!();
     }

@@ -142,7 +142,7 @@ impl Cell {
             "camera": {"eye": eye, "target": [c, c, c], "up": [0, 0, 1], "fov_deg": 30},
             "image": {"width": config.image, "height": config.image, "antialias": antialias},
             "lights": [{"direction": [1, -1, 1]}],
-            "outputs": ["color", "depth", "normal"]
+            "outputs": ["color", "depth", "normal", "errors"]
         });
         Scene::from_json(&scene.to_string())
     }

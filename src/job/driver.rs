@@ -13,6 +13,7 @@ use std::time::Instant;
 use crate::geometry::Affine;
 use crate::render::Frame;
 use crate::surface::Surface;
+use crate::volume::bspline::BSpline;
 use crate::volume::synthetic::SyntheticSpec;
 use crate::volume::{Cancel, LatticeVolume};
 
@@ -50,10 +51,12 @@ impl Stage {
     }
 }
 
-/// The resample stage's value: the lattice volume, and why resampling was skipped.
+/// The resample stage's value: the lattice volume, why resampling was skipped, and the
+/// cubic input's spline when resampling computed it (the surface reads it too).
 pub struct LatticeStage {
     pub volume: LatticeVolume,
     pub skipped: Option<String>,
+    pub spline: Option<Arc<BSpline>>,
 }
 
 /// The surface stage's value.
@@ -69,6 +72,7 @@ pub trait StageValue: Send + Sync + 'static {
 impl StageValue for LatticeStage {
     fn bytes(&self) -> usize {
         self.volume.grid.layout().len() * std::mem::size_of::<f32>()
+            + self.spline.as_ref().map_or(0, |s| s.bytes())
     }
 }
 
@@ -256,8 +260,12 @@ pub fn run_stages<C: CacheHook>(
         input.stage(Stage::Resample, &lattice_key, &mut cached, |input| {
             let keep_going = || progress(0.0);
             let cancel = Cancel::new(&keep_going);
-            let (volume, skipped) = hook.install(|| lattice_volume(input, scene, cancel))?;
-            Ok(LatticeStage { volume, skipped })
+            let on = hook.install(|| lattice_volume(input, scene, cancel))?;
+            Ok(LatticeStage {
+                volume: on.volume,
+                skipped: on.skipped,
+                spline: on.spline,
+            })
         })?;
     timings.resample = resample_ms;
     check(0.2)?;
@@ -272,7 +280,9 @@ pub fn run_stages<C: CacheHook>(
         input.stage(Stage::Surface, &surface_key, &mut cached, |input| {
             let keep_going = || progress(0.2);
             let cancel = Cancel::new(&keep_going);
-            let surface = hook.install(|| build_surface(input, &lattice.volume, scene, cancel))?;
+            let spline = lattice.spline.as_ref();
+            let surface =
+                hook.install(|| build_surface(input, &lattice.volume, spline, scene, cancel))?;
             Ok(SurfaceStage { surface })
         })?;
     timings.surface = surface_ms;
@@ -302,6 +312,20 @@ pub fn run_stages<C: CacheHook>(
     Ok(hook.install(|| render_prepared(scene, prepared, start, progress))?)
 }
 
+/// `run` on an input the caller loaded in `load_ms`: the time is the job's `load` and
+/// counts in its `total` (the command line reads the file before the stages run).
+pub fn run_loaded(
+    scene: &Scene,
+    input: &VolumeInput,
+    load_ms: f64,
+    progress: Progress<'_>,
+) -> Result<JobOutput, JobError> {
+    let mut output = run(scene, input, progress)?;
+    output.stats.timings_ms.load = load_ms;
+    output.stats.timings_ms.total += load_ms;
+    Ok(output)
+}
+
 /// Runs a scene on an input at hand, computing every stage (the command line's job).
 pub fn run(
     scene: &Scene,
@@ -323,7 +347,7 @@ mod tests {
         Scene::from_json(&format!(
             r#"{{"volume": {{"synthetic": {synthetic}}}, {iso}
                 "camera": {{"eye": [190, -120, 150], "target": [31.5, 31.5, 31.5]}},
-                "image": {{"width": 32, "height": 32}}}}"#
+                "image": {{"width": 32, "height": 32}}, "outputs": ["color", "errors"]}}"#
         ))
         .unwrap()
     }

@@ -11,7 +11,7 @@ pub mod scene;
 pub mod stats;
 pub mod truth;
 
-pub use driver::{run, JobOutput, Progress};
+pub use driver::{run, run_loaded, JobOutput, Progress};
 pub use error::JobError;
 pub use input::{load_volume, VolumeInput};
 pub use scene::Scene;

@@ -30,30 +30,47 @@ fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
-/// The input on the scene's lattice, and why resampling was skipped, if it was.
+/// The input on the scene's lattice.
+pub struct OnLattice {
+    pub volume: LatticeVolume,
+    /// Why resampling was skipped, if it was.
+    pub skipped: Option<String>,
+    /// A cubic input's interpolating spline, when resampling computed it: the surface
+    /// stage reads the same spline instead of filtering the input again.
+    pub spline: Option<Arc<BSpline>>,
+}
+
+/// The input on the scene's lattice (see `OnLattice`).
 pub fn lattice_volume(
     input: &VolumeInput,
     scene: &Scene,
     cancel: Cancel<'_>,
-) -> Result<(LatticeVolume, Option<String>), JobError> {
+) -> Result<OnLattice, JobError> {
     let (kind, density) = (scene.lattice.kind, scene.lattice.density);
+    let done = |volume, skipped: &str| OnLattice {
+        volume,
+        skipped: Some(skipped.into()),
+        spline: None,
+    };
     match input {
-        VolumeInput::Synthetic(spec) => Ok((
+        VolumeInput::Synthetic(spec) => Ok(done(
             sample_on_lattice(spec, kind, density)?,
-            Some(
-                "synthetic volume: sampled directly on the lattice from its analytic field".into(),
-            ),
+            "synthetic volume: sampled directly on the lattice from its analytic field",
         )),
         VolumeInput::Cubic(v) => {
             let r = resample_with(v, kind, density, false, cancel)?;
-            Ok((r.volume, r.skipped.map(str::to_string)))
+            Ok(OnLattice {
+                volume: r.volume,
+                skipped: r.skipped.map(str::to_string),
+                spline: r.spline.map(Arc::new),
+            })
         }
         VolumeInput::Lattice(v) => {
             let same_kind = v.lattice.kind == kind;
             if same_kind && (density - 1.0).abs() < 1e-9 {
-                Ok((
+                Ok(done(
                     v.as_ref().clone(),
-                    Some("the volume is already on this lattice".into()),
+                    "the volume is already on this lattice",
                 ))
             } else {
                 Err(JobError::Unsupported(format!(
@@ -110,10 +127,12 @@ fn lattice_field(
 
 /// The smooth surface with the scene's estimator. The gradient estimator reads the
 /// continuous reconstruction of the samples (the cubic B-spline of a cubic input, the
-/// lattice's own spline of every other volume) and refines the hits on it.
+/// lattice's own spline of every other volume) and refines the hits on it; `spline` is
+/// the cubic input's spline when resampling already computed it.
 pub fn build_surface(
     input: &VolumeInput,
     volume: &LatticeVolume,
+    spline: Option<&Arc<BSpline>>,
     scene: &Scene,
     cancel: Cancel<'_>,
 ) -> Result<Surface, JobError> {
@@ -123,48 +142,46 @@ pub fn build_surface(
         world_max: input.world_max(),
     };
     let moments = || MomentOperator::for_lattice(&volume.lattice);
-    let surface =
-        match (scene.surface.estimator, input) {
-            (Estimator::Moments, _) => Surface::build_with(
-                volume,
-                &EstimatorSource::Moments(&moments()),
-                &params,
-                cancel,
-            )?,
-            (Estimator::Analytic, VolumeInput::Synthetic(spec)) => {
-                let field = spec.field();
-                let f = AnalyticScalarField(field.as_ref());
-                Surface::build_with(volume, &EstimatorSource::Gradient(&f), &params, cancel)?
-            }
-            (Estimator::Analytic, _) => return Err(JobError::Unsupported(
+    let surface = match (scene.surface.estimator, input) {
+        (Estimator::Moments, _) => Surface::build_with(
+            volume,
+            &EstimatorSource::Moments(&moments()),
+            &params,
+            cancel,
+        )?,
+        (Estimator::Analytic, VolumeInput::Synthetic(spec)) => {
+            let field = spec.field();
+            let f = AnalyticScalarField(field.as_ref());
+            Surface::build_with(volume, &EstimatorSource::Gradient(&f), &params, cancel)?
+        }
+        (Estimator::Analytic, _) => {
+            return Err(JobError::Unsupported(
                 "estimator \"analytic\" needs a synthetic volume; for samples use \"gradient\" \
                  or \"moments\""
                     .into(),
-            )),
-            (Estimator::Gradient, _) => {
-                // A cubic input keeps its own reconstruction; every other volume is its lattice
-                // samples, reconstructed on that lattice.
-                let field: Arc<dyn ScalarField> = match input {
-                    VolumeInput::Cubic(v) => Arc::new(BSpline::interpolate_with(v, cancel)?),
-                    _ => lattice_field(volume, scene, cancel)?,
-                };
+            ))
+        }
+        (Estimator::Gradient, _) => {
+            // A cubic input keeps its own reconstruction; every other volume is its lattice
+            // samples, reconstructed on that lattice.
+            let field: Arc<dyn ScalarField> = match (input, spline) {
+                (VolumeInput::Cubic(_), Some(s)) => s.clone(),
+                (VolumeInput::Cubic(v), None) => Arc::new(BSpline::interpolate_with(v, cancel)?),
+                (_, _) => lattice_field(volume, scene, cancel)?,
+            };
+            // An offset surface is no longer the field's iso-surface: its hits stay the
+            // band's own. Otherwise the hits are marched on the field, and the band's
+            // coefficients are estimated only if something reads them.
+            if params.offset == 0.0 {
+                let a = volume.lattice.spacing();
+                let r = Reconstruction::new(field, params.iso, params.world_max, a);
+                Surface::build_on_reconstruction(volume, r, &params, cancel)?
+            } else {
                 let gradient = EstimatorSource::Gradient(&*field);
-                let surface = Surface::build_with(volume, &gradient, &params, cancel)?;
-                // An offset surface is no longer the field's iso-surface: its hits stay the
-                // band's own.
-                if params.offset == 0.0 {
-                    let a = volume.lattice.spacing();
-                    surface.with_reconstruction(Reconstruction::new(
-                        field,
-                        params.iso,
-                        params.world_max,
-                        a,
-                    ))
-                } else {
-                    surface
-                }
+                Surface::build_with(volume, &gradient, &params, cancel)?
             }
-        };
+        }
+    };
     Ok(surface)
 }
 
@@ -264,14 +281,22 @@ pub(super) fn render_prepared(
     let t = Instant::now();
     let (camera, lights) = camera_and_lights(scene, &to_scanner)?;
     let wants = |k: OutputKind| scene.outputs.contains(&k);
-    let synthetic = synthetic_spec.is_some();
+    let errors_wanted = wants(OutputKind::Errors);
+    if errors_wanted && synthetic_spec.is_none() {
+        return Err(JobError::Unsupported(
+            "`outputs`: \"errors\" compares with a synthetic volume's analytic surface, and \
+             this volume is samples; ask for color, depth or normal"
+                .into(),
+        ));
+    }
     // The errors against the truth need both buffers; they are dropped again below when
     // the scene did not ask for them.
+    let compare = errors_wanted && scene.surface.offset == 0.0;
     let opts = render_options(
         scene,
         &lights,
-        wants(OutputKind::Depth) || synthetic,
-        wants(OutputKind::Normal) || synthetic,
+        wants(OutputKind::Depth) || compare,
+        wants(OutputKind::Normal) || compare,
     );
     let render_progress = |f: f64| progress(0.4 + RENDER_SHARE * f);
     let (mut frame, rstats) = match render(surface, &camera, &opts, &render_progress) {
@@ -285,21 +310,21 @@ pub(super) fn render_prepared(
         return Err(JobError::Cancelled);
     }
     let errors = match synthetic_spec {
-        Some(spec) if scene.surface.offset == 0.0 => {
+        Some(spec) if compare => {
             let t = Instant::now();
             let field = spec.field();
             let e = frame_errors(&frame, &camera, field.as_ref(), iso);
             timings.errors = ms(t);
             e
         }
-        Some(_) => {
+        Some(_) if errors_wanted => {
             skipped.insert(
                 "errors".into(),
                 "the surface is offset: no analytic truth".into(),
             );
             None
         }
-        None => None,
+        _ => None,
     };
     if !wants(OutputKind::Depth) {
         frame.depth = None;
@@ -322,12 +347,35 @@ pub(super) fn render_prepared(
         .map(|(_, n)| n)
         .collect();
     if !unasked.is_empty() {
-        let why = if synthetic {
+        let why = if compare {
             "not asked for: kept only to compare with the analytic truth, not written"
         } else {
             "not asked for: not kept"
         };
         skipped.insert(format!("buffers ({})", unasked.join(", ")), why.into());
+    }
+    if synthetic_spec.is_some() && !errors_wanted {
+        skipped.insert(
+            "errors".into(),
+            "not asked for (add \"errors\" to outputs): not compared with the analytic truth"
+                .into(),
+        );
+    }
+    if surface.band_cells() == 0 {
+        skipped.insert(
+            "surface".into(),
+            format!(
+                "every sample is on one side of iso {iso}: no surface to show, the image is \
+                 background"
+            ),
+        );
+    } else if !surface.has_coefficients() {
+        skipped.insert(
+            "coefficients".into(),
+            "the hits and normals are marched on the reconstruction, which does not read \
+             the band's coefficients: neither estimated nor fitted"
+                .into(),
+        );
     }
     let (band_bytes, class_bytes) = surface.bytes();
     let stats = JobStats {
@@ -335,7 +383,7 @@ pub(super) fn render_prepared(
         cached,
         skipped,
         samples,
-        surface_cells: surface.band().len(),
+        surface_cells: surface.band_cells(),
         rays: rstats.rays,
         steps_per_ray: StepsPerRay {
             mean: if rstats.rays == 0 {
@@ -360,7 +408,7 @@ pub(super) fn render_prepared(
                 .into()
         }),
         tracer: tracer_name(scene.tracer).into(),
-        fallback_cells: surface.fallback_cells,
+        fallback_cells: surface.fallback_cells(),
         surface_bytes: band_bytes + class_bytes,
         errors,
     };

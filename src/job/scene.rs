@@ -270,13 +270,15 @@ pub struct ImageSpec {
 }
 
 /// One of the scene's `"outputs"` (the files `depth.npy`, `normal.npy`; `color` is
-/// `image.png`).
+/// `image.png`; `errors` is the comparison with a synthetic volume's analytic surface in
+/// `stats.json`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum OutputKind {
     Color,
     Depth,
     Normal,
+    Errors,
 }
 
 impl Scene {
@@ -370,7 +372,7 @@ impl Scene {
                 return Err(invalid(
                     "outputs",
                     format!(
-                        "{} is listed twice: expected each of color, depth, normal at most once",
+                        "{} is listed twice: expected each of color, depth, normal, errors at most once",
                         serde_json::to_string(kind).unwrap_or_default()
                     ),
                 ));

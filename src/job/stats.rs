@@ -53,8 +53,10 @@ pub struct JobStats {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reconstruction: Option<String>,
     pub tracer: String,
-    /// Band cells without an estimate (given ±½ cube side by their class).
-    pub fallback_cells: usize,
+    /// Band cells without an estimate (given ±½ cube side by their class); absent when the
+    /// coefficients were not estimated (`skipped.coefficients` says why).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fallback_cells: Option<usize>,
     pub surface_bytes: usize,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub errors: Option<FrameErrors>,

@@ -170,8 +170,9 @@ pub fn scene() -> Schema {
     );
     let outputs = ArrayBuilder::new()
         .items(items(one_of_strings(
-            &["color", "depth", "normal"],
-            "image.png, depth.npy, normal.npy",
+            &["color", "depth", "normal", "errors"],
+            "image.png, depth.npy, normal.npy; errors: stats.errors against the analytic \
+             surface (synthetic volumes only)",
         )))
         .unique_items(true)
         .description(Some("default [\"color\"]"));

@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 use serde_json::{json, Value};
 
+use crate::job::scene::{OutputKind, VolumeSpec};
 use crate::job::truth::FrameErrors;
 use crate::job::{load_volume, run, Scene, VolumeInput};
 use crate::lattice::LatticeKind;
@@ -95,7 +96,12 @@ impl StressCase {
     /// The job's problems against the tolerance and its errors against the truth, or its
     /// error message.
     fn render(&self) -> Result<(Vec<String>, Option<FrameErrors>), String> {
-        let scene = Scene::from_json(&self.scene.to_string()).map_err(|e| e.to_string())?;
+        let mut scene = Scene::from_json(&self.scene.to_string()).map_err(|e| e.to_string())?;
+        // A synthetic case is checked against its analytic truth too.
+        let synthetic = self.volume.is_none() && matches!(scene.volume, VolumeSpec::Synthetic(_));
+        if synthetic && !scene.outputs.contains(&OutputKind::Errors) {
+            scene.outputs.push(OutputKind::Errors);
+        }
         let input = match &self.volume {
             Some(v) => VolumeInput::Cubic(Arc::clone(v)),
             None => load_volume(&scene.volume).map_err(|e| e.to_string())?,

@@ -58,9 +58,9 @@ fn volume_lattice(kind: LatticeKind) -> Option<Lattice> {
     );
     let scene = crate::job::Scene::from_json(&scene.to_string()).ok()?;
     let input = crate::job::load_volume(&scene.volume).ok()?;
-    let (volume, _) =
+    let on =
         crate::job::pipeline::lattice_volume(&input, &scene, crate::volume::Cancel::NEVER).ok()?;
-    Some(volume.lattice)
+    Some(on.volume.lattice)
 }
 
 fn lattice_eye_cases() -> Vec<StressCase> {

@@ -14,6 +14,8 @@
 //! bricks it shares with its neighbours (`SurfaceBand::bytes` counts it, and
 //! `cargo bench --bench surface` reports it).
 
+use std::sync::OnceLock;
+
 use crate::lattice::LatticeKind;
 
 use super::coefficient::dequantize;
@@ -59,7 +61,9 @@ const NONE: u32 = u32::MAX;
 pub struct SurfaceBand {
     kind: LatticeKind,
     keys: Vec<BandKey>,
-    coeffs: Vec<i8>,
+    /// In slot order; set when the band is built from estimates, or later by
+    /// `set_coefficients` when they are computed on first use.
+    coeffs: OnceLock<Vec<i8>>,
     /// log2 of the coset stride (0 for CC, 1 for BCC and FCC).
     shift: u32,
     /// The brick grid: lowest corner (lattice units, a multiple of the brick side) and
@@ -73,57 +77,79 @@ pub struct SurfaceBand {
 }
 
 impl SurfaceBand {
-    /// A band from (point, coefficient) pairs with distinct points of a `kind` lattice.
-    pub fn new(kind: LatticeKind, cells: Vec<(BandKey, i8)>) -> Self {
+    /// A band of the points `keys` of a `kind` lattice, in any order and repeated or not,
+    /// whose coefficients are set later (`set_coefficients`); until then `coefficient`
+    /// answers None.
+    pub fn without_coefficients(kind: LatticeKind, keys: &[BandKey]) -> Self {
+        Self::placed(kind, keys)
+    }
+
+    /// The band's points brick by brick, each brick's in its slot-table order: the slot
+    /// tables themselves order the points, a counting sort linear in the points.
+    fn placed(kind: LatticeKind, keys: &[BandKey]) -> Self {
         let shift = kind.coset_stride().trailing_zeros();
         let side = BRICK_CUBES << shift;
         let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
-        for &(k, _) in &cells {
+        for &k in keys {
             let p = unpack(k);
             for a in 0..3 {
                 lo[a] = lo[a].min(p[a]);
                 hi[a] = hi[a].max(p[a]);
             }
         }
-        if cells.is_empty() {
+        if keys.is_empty() {
             (lo, hi) = ([0; 3], [0; 3]);
         }
         let origin = lo.map(|c| c.div_euclid(side) * side);
         let dims = [0, 1, 2].map(|a| ((hi[a] - origin[a]) / side + 1) as usize);
         let mut band = SurfaceBand {
             kind,
-            keys: Vec::with_capacity(cells.len()),
-            coeffs: Vec::with_capacity(cells.len()),
+            keys: Vec::new(),
+            coeffs: OnceLock::new(),
             shift,
             origin,
             dims,
             bricks: vec![NONE; dims[0] * dims[1] * dims[2]],
             slots: Vec::new(),
         };
-        // Brick by brick, each brick's points in their slot-table order (the sort key
-        // computed once per cell, not per comparison).
-        let mut placed: Vec<((usize, usize), BandKey, i8)> = cells
-            .into_iter()
-            .map(|(k, c)| {
-                let place = band
-                    .place(unpack(k))
-                    .expect("every band point is in the grid");
-                (place, k, c)
+        let places: Vec<(usize, usize)> = keys
+            .iter()
+            .map(|&k| {
+                band.place(unpack(k))
+                    .expect("every band point is in the grid")
             })
             .collect();
-        placed.sort_unstable_by_key(|&(place, _, _)| place);
+        // Occupied bricks numbered in brick order, then each point's index in its slot.
+        for &(brick, _) in &places {
+            band.bricks[brick] = 0;
+        }
+        let mut occupied = 0u32;
+        for b in band.bricks.iter_mut().filter(|b| **b != NONE) {
+            *b = occupied;
+            occupied += 1;
+        }
         let per_brick = band.points_per_brick();
-        for ((brick, local), k, c) in placed {
-            if band.bricks[brick] == NONE {
-                band.bricks[brick] = (band.slots.len() / per_brick) as u32;
-                band.slots.resize(band.slots.len() + per_brick, NONE);
-            }
-            let base = band.bricks[brick] as usize * per_brick;
-            band.slots[base + local] = band.keys.len() as u32;
-            band.keys.push(k);
-            band.coeffs.push(c);
+        band.slots = vec![NONE; occupied as usize * per_brick];
+        for (i, &(brick, local)) in places.iter().enumerate() {
+            band.slots[band.bricks[brick] as usize * per_brick + local] = i as u32;
+        }
+        for slot in band.slots.iter_mut().filter(|s| **s != NONE) {
+            let i = *slot as usize;
+            *slot = band.keys.len() as u32;
+            band.keys.push(keys[i]);
         }
         band
+    }
+
+    /// Sets the coefficients, one per slot in slot order, unless they are set already.
+    pub fn set_coefficients(&self, coeffs: Vec<i8>) {
+        debug_assert_eq!(coeffs.len(), self.keys.len());
+        let _ = self.coeffs.set(coeffs);
+    }
+
+    /// Whether the coefficients are set.
+    pub fn has_coefficients(&self) -> bool {
+        self.coeffs.get().is_some()
     }
 
     fn points_per_brick(&self) -> usize {
@@ -184,7 +210,8 @@ impl SurfaceBand {
     /// The raw coefficient of lattice point p, if it is a band cell.
     #[inline(always)]
     pub fn coefficient(&self, p: [i64; 3]) -> Option<i8> {
-        self.slot(p).map(|s| self.coeffs[s])
+        let slot = self.slot(p)?;
+        self.coefficients().get(slot).copied()
     }
 
     /// The distance in cube sides (positive inside) of band cell p.
@@ -201,8 +228,9 @@ impl SurfaceBand {
         unpack(self.keys[slot])
     }
 
+    /// The coefficients in slot order; empty while they are not set.
     pub fn coefficients(&self) -> &[i8] {
-        &self.coeffs
+        self.coeffs.get().map_or(&[], Vec::as_slice)
     }
 
     /// Every band cell's lattice point, in slot order.
@@ -213,8 +241,39 @@ impl SurfaceBand {
     /// Bytes held: the arrays plus the brick and slot tables.
     pub fn bytes(&self) -> usize {
         self.keys.capacity() * 8
-            + self.coeffs.capacity()
+            + self.coeffs.get().map_or(0, Vec::capacity)
             + self.bricks.capacity() * 4
             + self.slots.capacity() * 4
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn points_in_any_order_and_repeated_give_one_band_in_brick_order() {
+        let points: Vec<[i64; 3]> = (0..400)
+            .map(|i| [(i * 7) % 23, (i * 5) % 19, (i * 3) % 17].map(|c| 2 * c - 18))
+            .collect();
+        let mut keys: Vec<BandKey> = points.iter().map(|&p| pack(p)).collect();
+        let band = SurfaceBand::without_coefficients(LatticeKind::Cc, &keys);
+        keys.reverse();
+        keys.extend(keys.clone());
+        let again = SurfaceBand::without_coefficients(LatticeKind::Cc, &keys);
+        assert_eq!(band.keys(), again.keys());
+        let mut distinct = keys.clone();
+        distinct.sort_unstable();
+        distinct.dedup();
+        assert_eq!(band.len(), distinct.len());
+        for (slot, p) in band.points().enumerate() {
+            assert_eq!(band.slot(p), Some(slot));
+        }
+        // Slot order is brick order, each brick's points in their table's order.
+        let places: Vec<_> = band.points().map(|p| band.place(p).unwrap()).collect();
+        assert!(places.windows(2).all(|w| w[0] < w[1]));
+        assert_eq!(band.coefficient(points[0]), None);
+        band.set_coefficients((0..band.len()).map(|i| (i % 100) as i8).collect());
+        assert_eq!(band.coefficient(band.point(7)), Some(7));
     }
 }

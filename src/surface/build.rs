@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use std::collections::HashMap;
 
 use crate::geometry::{add_i, length};
-use crate::lattice::{Lattice, LatticeGrid};
+use crate::lattice::{Lattice, LatticeGrid, LatticeLayout};
 use crate::volume::{Cancel, Cancelled, LatticeVolume};
 
 use super::band::{pack, packable, unpack, BandKey, SurfaceBand};
@@ -38,19 +38,30 @@ pub struct Surface {
     lattice: Lattice,
     /// Object bits and band slots over the volume's box widened to hold every band cell.
     cells: TraceCells,
+    /// The band cells; their coefficients are set at the build, or on first use when the
+    /// hits are marched on the reconstruction (which never reads them).
     band: SurfaceBand,
-    model_fit: ModelFit,
+    /// The layout of the samples, which the local models' fit covers.
+    samples: LatticeLayout,
+    /// The coefficients' local-model fit and count of fallbacks, once the coefficients are set.
+    estimated: OnceLock<Estimated>,
     /// Each band cell's local model, fitted the first time a ray or a normal needs it.
-    models: Vec<OnceLock<Option<LocalModel>>>,
+    models: OnceLock<Vec<OnceLock<Option<LocalModel>>>>,
     /// The band's blocks for empty-space skipping, built on first use.
     occupancy: OnceLock<Occupancy>,
-    /// Band cells whose estimator gave no answer (flat field, no edge in the window): they
-    /// carry a coefficient of ±half a cube side by their class.
-    pub fallback_cells: usize,
     /// Whether the offset moved the surface by reclassifying cells (it left the band).
     pub reclassified: bool,
     /// The continuous field the hits are refined on, when the estimator had one.
     reconstruction: Option<Reconstruction>,
+}
+
+/// What the band's coefficients give once they are set.
+#[derive(Debug, Clone)]
+struct Estimated {
+    model_fit: ModelFit,
+    /// Band cells whose estimator gave no answer (flat field, no edge in the window): they
+    /// carry a coefficient of ±half a cube side by their class.
+    fallback_cells: usize,
 }
 
 /// Band cells per block of the estimator's work: the cancellation check is asked once per
@@ -74,31 +85,9 @@ impl Surface {
         params: &SurfaceParams,
         cancel: Cancel<'_>,
     ) -> Result<Self, SurfaceError> {
-        if !params.iso.is_finite() {
-            return Err(SurfaceError::BadIso(params.iso));
-        }
-        if !params.offset.is_finite() {
-            return Err(SurfaceError::BadOffset(params.offset));
-        }
-        let layout = volume.grid.layout();
-        for corner in [layout.lo(), layout.hi()] {
-            if !packable(corner.map(|c| c + 2)) || !packable(corner.map(|c| c - 2)) {
-                return Err(SurfaceError::TooLarge(corner));
-            }
-        }
+        check_params(volume, params)?;
         let lattice = volume.lattice;
-        let mut classification = Classification::from_values(&volume.grid, params.iso);
-        if params.world_max.iter().any(|&w| w <= 0.0) {
-            // A box of zero extent along an axis (a 1×n×m volume) holds no object: the
-            // object is closed by the box (CONTRACT.md), so it has no volume to show.
-            classification = Classification::from_grid(
-                LatticeGrid::from_vec(
-                    volume.grid.layout().clone(),
-                    vec![false; volume.grid.layout().len()],
-                )
-                .expect("one flag per sample"),
-            );
-        }
+        let classification = classify(volume, params);
         let estimator = CellEstimator {
             volume,
             moments: match source {
@@ -109,8 +98,8 @@ impl Surface {
             params,
         };
         cancel.check()?;
-        let keys = band_keys(&classification);
-        let distances = estimator.distances(&keys, cancel)?;
+        let band = SurfaceBand::without_coefficients(lattice.kind, &band_keys(&classification));
+        let distances = estimator.distances(band.keys(), cancel)?;
         let offset = params.offset;
         let inradius = inradius(&lattice);
         // Paper, section 4: a displacement below the voxel size changes only the
@@ -119,51 +108,146 @@ impl Surface {
         // coefficients, still finds it; a larger offset reclassifies.
         let keeps_classes = offset.abs() < inradius;
         let surface = if offset == 0.0 || keeps_classes {
-            Self::from_distances(lattice, classification, &keys, &distances, offset)
+            Self::from_distances(lattice, &classification, band, &distances, offset)
         } else {
-            let moved = reclassify(&estimator, &classification, &keys, offset, inradius, cancel)?;
-            let keys = band_keys(&moved);
-            let distances = estimator.distances(&keys, cancel)?;
-            let mut s = Self::from_distances(lattice, moved, &keys, &distances, offset);
+            let moved = reclassify(
+                &estimator,
+                &classification,
+                band.keys(),
+                offset,
+                inradius,
+                cancel,
+            )?;
+            let band = SurfaceBand::without_coefficients(lattice.kind, &band_keys(&moved));
+            let distances = estimator.distances(band.keys(), cancel)?;
+            let mut s = Self::from_distances(lattice, &moved, band, &distances, offset);
             s.reclassified = true;
             s
         };
         Ok(surface)
     }
 
+    /// The surface of `band` with the distances of its cells (in slot order).
     fn from_distances(
         lattice: Lattice,
-        classification: Classification,
-        keys: &[BandKey],
+        classification: &Classification,
+        band: SurfaceBand,
         distances: &[Option<f64>],
         offset: f64,
     ) -> Self {
-        let a = lattice.spacing();
-        let cells = keys
-            .iter()
-            .zip(distances)
-            .map(|(&k, d)| {
-                let d = match d {
-                    Some(d) => d + offset,
-                    None if classification.is_object(unpack(k)) => 0.5 * a,
-                    None => -0.5 * a,
-                };
-                (k, quantize(d / a))
-            })
-            .collect();
-        let band = SurfaceBand::new(lattice.kind, cells);
-        let model_fit = ModelFit::new(&lattice, classification.layout(), &band);
+        let surface = Self::without_coefficients(lattice, classification, band);
+        surface.set_coefficients(distances, offset);
+        surface
+    }
+
+    /// The surface's cells, classes and band, its coefficients still to be set.
+    fn without_coefficients(
+        lattice: Lattice,
+        classification: &Classification,
+        band: SurfaceBand,
+    ) -> Self {
         Surface {
             lattice,
-            cells: TraceCells::new(&classification, &band),
-            models: (0..band.len()).map(|_| OnceLock::new()).collect(),
+            cells: TraceCells::new(classification, &band),
+            samples: classification.layout().clone(),
+            estimated: OnceLock::new(),
+            models: OnceLock::new(),
             occupancy: OnceLock::new(),
             band,
-            model_fit,
-            fallback_cells: distances.iter().filter(|d| d.is_none()).count(),
             reclassified: false,
             reconstruction: None,
         }
+    }
+
+    /// Quantises the distances of the band cells (in slot order; None: ±½ cube side by
+    /// the cell's class) into the band's coefficients, and prepares their local models' fit.
+    fn set_coefficients(&self, distances: &[Option<f64>], offset: f64) -> &Estimated {
+        self.estimated.get_or_init(|| {
+            let a = self.lattice.spacing();
+            let coeffs = distances
+                .iter()
+                .zip(self.band.points())
+                .map(|(d, p)| {
+                    let d = match d {
+                        Some(d) => d + offset,
+                        None if self.cells.get(p).is_object() => 0.5 * a,
+                        None => -0.5 * a,
+                    };
+                    quantize(d / a)
+                })
+                .collect();
+            self.band.set_coefficients(coeffs);
+            Estimated {
+                model_fit: ModelFit::new(&self.lattice, &self.samples, &self.band),
+                fallback_cells: distances.iter().filter(|d| d.is_none()).count(),
+            }
+        })
+    }
+
+    /// The surface of the `gradient` estimator on `reconstruction`'s field (offset 0), its
+    /// hits marched on that field: the band's coefficients, which the march never reads,
+    /// are estimated from the same field the first time something asks for them.
+    pub fn build_on_reconstruction(
+        volume: &LatticeVolume,
+        reconstruction: Reconstruction,
+        params: &SurfaceParams,
+        cancel: Cancel<'_>,
+    ) -> Result<Self, SurfaceError> {
+        let params = SurfaceParams {
+            offset: 0.0,
+            ..*params
+        };
+        check_params(volume, &params)?;
+        let classification = classify(volume, &params);
+        cancel.check()?;
+        let band =
+            SurfaceBand::without_coefficients(volume.lattice.kind, &band_keys(&classification));
+        let surface = Self::without_coefficients(volume.lattice, &classification, band);
+        Ok(surface.with_reconstruction(reconstruction))
+    }
+
+    /// The coefficients' fit, the coefficients estimated now when they were left for
+    /// first use (`build_on_reconstruction`).
+    fn estimated(&self) -> &Estimated {
+        if let Some(e) = self.estimated.get() {
+            return e;
+        }
+        let r = self
+            .reconstruction
+            .as_ref()
+            .expect("a surface without coefficients has the reconstruction to estimate them");
+        let field = r.field();
+        let reach = 2.0 * self.lattice.spacing();
+        let world_max = r.world_max();
+        let distances: Vec<Option<f64>> = self
+            .band
+            .keys()
+            .par_iter()
+            .with_min_len(BAND_BLOCK)
+            .map(|&k| {
+                let p = unpack(k);
+                let x = self.lattice.point_to_world(p);
+                let e = gradient::estimate(field, x, r.iso(), reach).map(|e| e.distance);
+                clipped_distance(e, x, world_max, self.cells.get(p).is_object())
+            })
+            .collect();
+        self.set_coefficients(&distances, 0.0)
+    }
+
+    /// Band cells whose estimator gave no answer, once the coefficients are estimated.
+    pub fn fallback_cells(&self) -> Option<usize> {
+        self.estimated.get().map(|e| e.fallback_cells)
+    }
+
+    /// Whether the band's coefficients are estimated (always, except for a surface built
+    /// on its reconstruction whose coefficients nothing has read yet).
+    pub fn has_coefficients(&self) -> bool {
+        self.estimated.get().is_some()
+    }
+
+    /// Cells of the band, without estimating their coefficients.
+    pub fn band_cells(&self) -> usize {
+        self.band.len()
     }
 
     pub fn lattice(&self) -> &Lattice {
@@ -181,7 +265,9 @@ impl Surface {
         self.reconstruction.as_ref()
     }
 
+    /// The band with its coefficients (estimated now if they were left for first use).
     pub fn band(&self) -> &SurfaceBand {
+        self.estimated();
         &self.band
     }
 
@@ -206,13 +292,17 @@ impl Surface {
 
     /// Band cell p's signed distance to the boundary in world units (positive inside).
     pub fn distance(&self, p: [i64; 3]) -> Option<f64> {
-        self.band.distance(p).map(|d| d * self.lattice.spacing())
+        self.band().distance(p).map(|d| d * self.lattice.spacing())
     }
 
     /// The local model of the band cell in `slot` (see `model`), fitted on first use.
     pub fn model(&self, slot: usize) -> Option<&LocalModel> {
-        self.models[slot]
-            .get_or_init(|| self.model_fit.fit(&self.band, self.band.point(slot)))
+        let fit = &self.estimated().model_fit;
+        let models = self
+            .models
+            .get_or_init(|| (0..self.band.len()).map(|_| OnceLock::new()).collect());
+        models[slot]
+            .get_or_init(|| fit.fit(&self.band, self.band.point(slot)))
             .as_ref()
     }
 
@@ -230,16 +320,71 @@ impl Surface {
     /// Bytes of the band (coefficients, look-up, the model cache and the reconstruction
     /// the hits are refined on) and of the trace cells (object bits and band slots).
     pub fn bytes(&self) -> (usize, usize) {
-        let models = self.models.capacity() * std::mem::size_of::<OnceLock<Option<LocalModel>>>();
+        let models = self.models.get().map_or(0, |m| {
+            m.capacity() * std::mem::size_of::<OnceLock<Option<LocalModel>>>()
+        });
+        let fit = self.estimated.get().map_or(0, |e| e.model_fit.bytes());
         let reconstruction = self
             .reconstruction
             .as_ref()
             .map_or(0, Reconstruction::bytes);
         (
-            self.band.bytes() + models + self.model_fit.bytes() + reconstruction,
+            self.band.bytes() + models + fit + reconstruction,
             self.cells.bytes(),
         )
     }
+}
+
+/// Refuses a non-finite iso or offset, and a volume whose band cells cannot be packed.
+fn check_params(volume: &LatticeVolume, params: &SurfaceParams) -> Result<(), SurfaceError> {
+    if !params.iso.is_finite() {
+        return Err(SurfaceError::BadIso(params.iso));
+    }
+    if !params.offset.is_finite() {
+        return Err(SurfaceError::BadOffset(params.offset));
+    }
+    let layout = volume.grid.layout();
+    for corner in [layout.lo(), layout.hi()] {
+        if !packable(corner.map(|c| c + 2)) || !packable(corner.map(|c| c - 2)) {
+            return Err(SurfaceError::TooLarge(corner));
+        }
+    }
+    Ok(())
+}
+
+/// The samples' classes at the iso-value.
+fn classify(volume: &LatticeVolume, params: &SurfaceParams) -> Classification {
+    if params.world_max.iter().any(|&w| w <= 0.0) {
+        // A box of zero extent along an axis (a 1×n×m volume) holds no object: the
+        // object is closed by the box (CONTRACT.md), so it has no volume to show.
+        return Classification::from_grid(
+            LatticeGrid::from_vec(
+                volume.grid.layout().clone(),
+                vec![false; volume.grid.layout().len()],
+            )
+            .expect("one flag per sample"),
+        );
+    }
+    Classification::from_values(&volume.grid, params.iso)
+}
+
+/// Signed distance (world, positive inside) of the object clipped to the world box at x:
+/// min(estimate, box), the box's own being the distance to its nearest face; None without
+/// an estimate. The sign follows the class (value ≥ iso is inside, `object`): an estimate
+/// that puts an object sample outside its own surface (a sample on the box border of an
+/// all-object volume, seen by a window that is half outside) would leave its cell without
+/// a zero crossing. Such a sample lies on the surface.
+fn clipped_distance(
+    estimate: Option<f64>,
+    x: [f64; 3],
+    world_max: [f64; 3],
+    object: bool,
+) -> Option<f64> {
+    let to_box = (0..3)
+        .map(|a| x[a].min(world_max[a] - x[a]))
+        .fold(f64::INFINITY, f64::min);
+    let d = estimate?.min(to_box);
+    Some(if object { d.max(0.0) } else { d.min(0.0) })
 }
 
 /// The distance of the inscribed sphere of a cell: the closest its boundary comes to its
@@ -296,29 +441,20 @@ impl CellEstimator<'_> {
         Ok(distances)
     }
 
-    /// Signed distance (world, positive inside) of the object clipped to the world box:
-    /// min(object, box), the box's own being the distance to its nearest face.
+    /// Signed distance (world, positive inside) of the object clipped to the world box.
     fn distance(&self, p: [i64; 3]) -> Option<f64> {
         let x = self.volume.lattice.point_to_world(p);
-        let w = self.params.world_max;
-        let to_box = (0..3)
-            .map(|a| x[a].min(w[a] - x[a]))
-            .fold(f64::INFINITY, f64::min);
-        let d = self.estimate(p)?.distance.min(to_box);
-        // The sign follows the classification (value ≥ iso is inside): an estimate that
-        // puts an object sample outside its own surface (a sample on the box border of an
-        // all-object volume, seen by a window that is half outside) would leave its cell
-        // without a zero crossing. Such a sample lies on the surface.
         let object = self
             .volume
             .grid
             .get(p)
             .is_some_and(|&v| v as f64 >= self.params.iso);
-        Some(if object { d.max(0.0) } else { d.min(0.0) })
+        let estimate = self.estimate(p).map(|e| e.distance);
+        clipped_distance(estimate, x, self.params.world_max, object)
     }
 }
 
-/// Every band cell, sorted: object samples with a non-object face neighbour, and those
+/// Every band cell, in no particular order and some more than once: object samples with a non-object face neighbour, and those
 /// neighbours (which may lie just outside the box). Scans each coset row by row, finding
 /// neighbours by offsets within the cosets' grids (see `face_neighbour_steps`): most
 /// samples are interior, and this keeps their 6 to 14 tests to a load and a compare each.
@@ -339,8 +475,7 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
     let steps: Vec<Vec<(usize, [i64; 3])>> = (0..cosets.len())
         .map(|c| layout.face_neighbour_steps(c))
         .collect();
-    let mut keys: Vec<BandKey> = rows
-        .par_iter()
+    rows.par_iter()
         .with_min_len(16)
         .fold(
             || (Vec::new(), Vec::new()),
@@ -417,10 +552,7 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
         .reduce(Vec::new, |mut a, mut b| {
             a.append(&mut b);
             a
-        });
-    keys.par_sort_unstable();
-    keys.dedup();
-    keys
+        })
 }
 
 /// The classification after moving the surface by `offset`: cells within reach of the band
@@ -516,10 +648,49 @@ mod tests {
                 Surface::build_with(&volume, &source, &params, Cancel::new(&keep_going)).unwrap();
             assert_eq!(checked.band().keys(), plain.band().keys());
             assert_eq!(checked.band().coefficients(), plain.band().coefficients());
-            assert_eq!(checked.fallback_cells, plain.fallback_cells);
+            assert_eq!(checked.fallback_cells(), plain.fallback_cells());
             assert_eq!(checked.reclassified, offset != 0.0);
             // Once before the band, then once per block of every pass over band cells.
             assert!(never.calls() > blocks, "{} calls", never.calls());
         }
+    }
+
+    #[test]
+    fn coefficients_left_for_first_use_are_the_ones_estimated_at_the_build() {
+        use crate::volume::bspline::BSpline;
+        use crate::volume::resample::resample;
+        use crate::volume::CubicVolume;
+        use std::sync::Arc;
+
+        let n = 32;
+        let data = (0..n * n * n)
+            .map(|i| {
+                let p = [i % n, (i / n) % n, i / (n * n)].map(|c| c as f64 - 15.5);
+                (1.0 - (p[0] * p[0] + p[1] * p[1] + 0.7 * p[2] * p[2]).sqrt() / 22.0) as f32
+            })
+            .collect();
+        let cubic = CubicVolume::new([n; 3], [1.0; 3], data);
+        let volume = resample(&cubic, LatticeKind::Bcc, 1.0, false)
+            .unwrap()
+            .volume;
+        let spline = BSpline::interpolate(&cubic).unwrap();
+        let params = SurfaceParams {
+            iso: 0.5,
+            offset: 0.0,
+            world_max: cubic.world_max(),
+        };
+        let eager = Surface::build(&volume, &EstimatorSource::Gradient(&spline), &params).unwrap();
+        let r = Reconstruction::new(Arc::new(spline), 0.5, params.world_max, 1.0);
+        let lazy = Surface::build_on_reconstruction(&volume, r, &params, Cancel::NEVER).unwrap();
+        assert!(!lazy.has_coefficients());
+        assert!(lazy.fallback_cells().is_none());
+        assert_eq!(lazy.band_cells(), eager.band_cells());
+        assert!(lazy.band_cells() > 1000, "{}", lazy.band_cells());
+        assert_eq!(lazy.band().keys(), eager.band().keys());
+        assert!(lazy.has_coefficients());
+        assert_eq!(lazy.band().coefficients(), eager.band().coefficients());
+        assert_eq!(lazy.fallback_cells(), eager.fallback_cells());
+        let slot = lazy.band_cells() / 2;
+        assert_eq!(lazy.model(slot), eager.model(slot));
     }
 }

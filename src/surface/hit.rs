@@ -176,7 +176,7 @@ impl<'a> HitFinder<'a> {
             empty_blocks: 0,
             missed_box: true,
         };
-        if self.surface.band().is_empty() {
+        if self.surface.band_cells() == 0 {
             return Ok(miss);
         }
         let lattice = self.surface.lattice();

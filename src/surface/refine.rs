@@ -53,6 +53,21 @@ impl Reconstruction {
         }
     }
 
+    /// The field the hits are marched on.
+    pub fn field(&self) -> &dyn ScalarField {
+        self.field.as_ref()
+    }
+
+    /// The iso-value of the object.
+    pub fn iso(&self) -> f64 {
+        self.iso
+    }
+
+    /// The world box's far corner; the volume is empty outside [0, world_max].
+    pub fn world_max(&self) -> [f64; 3] {
+        self.world_max
+    }
+
     /// Bytes of the field's coefficients.
     pub fn bytes(&self) -> usize {
         self.field.bytes()

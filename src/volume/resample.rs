@@ -36,6 +36,9 @@ pub struct Resampled {
     pub gradient: Option<LatticeGrid<[f32; 3]>>,
     /// Why the interpolation of the values was skipped, if it was.
     pub skipped: Option<&'static str>,
+    /// The interpolating spline the values (or the gradient) came from, for the stages
+    /// after resampling that read it; None when the samples were only copied.
+    pub spline: Option<BSpline>,
     /// Peak heap bytes of the resampling: the coefficient array, the outputs and the
     /// largest coset's intermediate arrays (the input volume not counted).
     pub peak_bytes: usize,
@@ -125,6 +128,7 @@ pub fn resample_with(
         volume,
         gradient: out.gradient,
         skipped: None,
+        spline: Some(spline),
         peak_bytes,
     })
 }
@@ -143,6 +147,7 @@ fn resample_coincident(
             volume: copy,
             gradient: None,
             skipped: Some(SKIP_COINCIDENT),
+            spline: None,
             peak_bytes,
         });
     }
@@ -153,6 +158,7 @@ fn resample_coincident(
         volume: copy,
         gradient: out.gradient,
         skipped: Some(SKIP_COINCIDENT_GRADIENT),
+        spline: Some(spline),
         peak_bytes,
     })
 }

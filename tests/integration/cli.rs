@@ -95,7 +95,7 @@ fn render_writes_the_asked_outputs() {
             "volume": {"synthetic": {"kind": "sphere", "size": [32, 32, 32], "radius": 10}},
             "camera": {"eye": [60, -40, 35], "target": [15.5, 15.5, 15.5], "fov_deg": 35},
             "image": {"width": 40, "height": 30},
-            "outputs": ["color", "depth", "normal"]
+            "outputs": ["color", "depth", "normal", "errors"]
         })
         .to_string(),
     )

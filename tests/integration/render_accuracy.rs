@@ -6,7 +6,12 @@ use latticeray::job::truth::FrameErrors;
 use latticeray::job::{load_volume, run, JobOutput, Scene};
 use serde_json::{json, Value};
 
-fn render(scene: Value) -> JobOutput {
+/// The scene's frame and stats, compared with its analytic truth (`"errors"` added to its
+/// outputs: every scene here is synthetic).
+fn render(mut scene: Value) -> JobOutput {
+    let mut outputs = scene.get("outputs").cloned().unwrap_or(json!(["color"]));
+    outputs.as_array_mut().unwrap().push(json!("errors"));
+    scene["outputs"] = outputs;
     let scene = Scene::from_json(&scene.to_string()).unwrap();
     let input = load_volume(&scene.volume).unwrap();
     run(&scene, &input, &|_| true).unwrap()

@@ -86,8 +86,20 @@ fn stats_say_what_was_skipped() {
     assert!(skipped.keys().any(|k| k.starts_with("buffers")));
     assert!(skipped["tracing"].contains("missed"));
     assert!(out.frame.depth.is_none() && out.frame.normal.is_none());
-    assert!(out.stats.errors.is_some());
-    let json = serde_json::to_value(&out.stats).unwrap();
+    // Nothing unasked: no comparison with the truth, and the band's coefficients (which
+    // the march on the reconstruction never reads) neither estimated nor fitted.
+    assert!(out.stats.errors.is_none());
+    assert!(skipped["errors"].contains("not asked"), "{skipped:?}");
+    assert!(
+        skipped["coefficients"].contains("reconstruction"),
+        "{skipped:?}"
+    );
+    assert!(out.stats.fallback_cells.is_none());
+    let asked = render(&torus(json!({"outputs": ["color", "errors"]})));
+    assert!(asked.stats.errors.is_some());
+    assert!(!asked.stats.skipped.contains_key("errors"));
+    assert_eq!(asked.frame.color, out.frame.color);
+    let json = serde_json::to_value(&asked.stats).unwrap();
     for key in [
         "timings_ms",
         "cached",
@@ -148,6 +160,26 @@ fn raw_files_are_resampled_or_used_as_they_are() {
             "{kind}"
         );
         assert!(out.stats.errors.is_none());
+        // A file has no analytic truth to compare with.
+        let mut with_errors = Scene::from_json(
+            &json!({
+                "volume": {"file": {"path": path, "dims": [40, 40, 40], "dtype": "u8"}},
+                "lattice": {"kind": kind, "density": 1},
+                "iso": 127.5,
+                "camera": {"eye": [80, -60, 50], "target": [19.5, 19.5, 19.5]},
+                "image": {"width": 8, "height": 8}
+            })
+            .to_string(),
+        )
+        .unwrap();
+        with_errors
+            .outputs
+            .push(latticeray::job::scene::OutputKind::Errors);
+        let input = load_volume(&with_errors.volume).unwrap();
+        let err = run(&with_errors, &input, &|_| true)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("synthetic"), "{err}");
         let depth = out.frame.depth.unwrap();
         // The centre pixel sees the sphere's near side: |eye − centre| − 12.
         let centre = depth[32 * 64 + 32] as f64;

@@ -16,8 +16,10 @@ use serde_json::{json, Value};
 fn check(scene: Value, rays_per_pixel: usize) -> (usize, usize, bool) {
     let scene = Scene::from_json(&scene.to_string()).unwrap();
     let input = load_volume(&scene.volume).unwrap();
-    let (volume, _) = lattice_volume(&input, &scene, Cancel::NEVER).unwrap();
-    let surface = build_surface(&input, &volume, &scene, Cancel::NEVER).unwrap();
+    let volume = lattice_volume(&input, &scene, Cancel::NEVER)
+        .unwrap()
+        .volume;
+    let surface = build_surface(&input, &volume, None, &scene, Cancel::NEVER).unwrap();
     let (w, h) = (scene.image.width, scene.image.height);
     let camera = Camera::new(&scene.camera, w, h).unwrap();
     let footprint =
@@ -95,8 +97,10 @@ fn no_footprint_for_an_eye_among_the_blocks() {
     );
     let scene = Scene::from_json(&s.to_string()).unwrap();
     let input = load_volume(&scene.volume).unwrap();
-    let (volume, _) = lattice_volume(&input, &scene, Cancel::NEVER).unwrap();
-    let surface = build_surface(&input, &volume, &scene, Cancel::NEVER).unwrap();
+    let volume = lattice_volume(&input, &scene, Cancel::NEVER)
+        .unwrap()
+        .volume;
+    let surface = build_surface(&input, &volume, None, &scene, Cancel::NEVER).unwrap();
     let camera = Camera::new(&scene.camera, 16, 16).unwrap();
     assert!(BlockFootprint::new(&surface, &camera, 1).is_none());
 }

@@ -12,7 +12,7 @@ use utoipa::IntoParams;
 
 use super::volumes::parse_synthetic;
 use super::{blocking, checked_id, IdPath};
-use crate::job::scene::VolumeSpec;
+use crate::job::scene::{OutputKind, VolumeSpec};
 use crate::job::Scene;
 use crate::render::outputs::{DEPTH_FILE, IMAGE_FILE, NORMAL_FILE};
 use crate::render::Antialias;
@@ -20,7 +20,7 @@ use crate::server::body::read_text;
 use crate::server::error::{ApiError, ErrorBody};
 use crate::server::ids::{self, now_ms, JOB_ID_PREFIX, VOLUME_ID_PREFIX};
 use crate::server::state::AppState;
-use crate::server::store::{JobRecord, JobStatus};
+use crate::server::store::{JobRecord, JobStatus, VolumeSource};
 use crate::server::views::{JobList, JobView};
 
 /// Longest Idempotency-Key accepted.
@@ -30,6 +30,7 @@ const RETRY_AFTER_S: u64 = 5;
 
 /// Checks what can be checked before the job is queued: the scene, its volume, the limits.
 fn check_scene(state: &AppState, scene: &Scene) -> Result<(), ApiError> {
+    let mut synthetic = matches!(scene.volume, VolumeSpec::Synthetic(_));
     let input_samples = match &scene.volume {
         VolumeSpec::Id(id) => {
             if !ids::is_valid(id, VOLUME_ID_PREFIX) {
@@ -48,6 +49,7 @@ fn check_scene(state: &AppState, scene: &Scene) -> Result<(), ApiError> {
                     format!("`volume`: no volume with id '{id}'; upload it with POST /v1/volumes"),
                 )
             })?;
+            synthetic = matches!(volume.source, VolumeSource::Synthetic(_));
             volume.dims.iter().map(|&n| n as u64).product::<u64>()
         }
         VolumeSpec::Synthetic(v) => parse_synthetic(&v.to_string())?.sample_count() as u64,
@@ -59,6 +61,13 @@ fn check_scene(state: &AppState, scene: &Scene) -> Result<(), ApiError> {
             ))
         }
     };
+    if scene.outputs.contains(&OutputKind::Errors) && !synthetic {
+        return Err(ApiError::bad_request(
+            "invalid_scene",
+            "`outputs`: \"errors\" compares with a synthetic volume's analytic surface, and \
+             this volume is samples; ask for color, depth or normal",
+        ));
+    }
     let lattice_samples = input_samples as f64 * scene.lattice.density;
     let limit = state.config.max_volume_samples;
     if lattice_samples > limit as f64 {
