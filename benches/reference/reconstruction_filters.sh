@@ -14,7 +14,7 @@ for signal in ml sphere; do
     name=$signal-$l-$f
     cat > $name.json <<J
 {"volume": $vol, "lattice": {"kind": "$l", "density": 1}, "surface": {"estimator": "gradient", "reconstruction": "$f"},
- "camera": $cam, "image": {"width": 256, "height": 256}, "outputs": ["color", "depth", "normal"]}
+ "camera": $cam, "image": {"width": 256, "height": 256}, "outputs": ["color", "depth", "normal", "errors"]}
 J
     $BIN render $name.json --out out-$name > /dev/null 2> err-$name.txt || { echo "$name FAILED: $(cat err-$name.txt)"; continue; }
     python3 - "$name" out-$name/stats.json <<'P'

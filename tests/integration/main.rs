@@ -19,6 +19,7 @@ mod render_accuracy;
 mod render_camera_vectors;
 mod render_features;
 mod render_footprint;
+mod render_lazy;
 mod render_outputs;
 mod render_properties;
 mod render_reference;

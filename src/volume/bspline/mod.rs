@@ -111,15 +111,32 @@ impl BSpline {
         [0, 1, 2].map(|a| self.axis_tap(a, w[a]))
     }
 
-    /// Σ over the 4×4×4 neighbourhood of c · wx·wy·wz, in f64.
-    fn sum(&self, t: &[Tap; 3], wx: [f32; 4], wy: [f32; 4], wz: [f32; 4]) -> f64 {
+    /// The four coefficient indices and value weights of world coordinate `x` on axis `a`,
+    /// clamped to the box: `axis_tap` without the derivative weights, which the march's
+    /// value-only evaluations never read.
+    #[inline]
+    fn value_tap(&self, a: usize, x: f64) -> ([usize; 4], [f32; 4]) {
+        let n = self.dims[a];
+        let (i, t) = locate(x / self.spacing[a], n);
+        let index = if i >= 1 && i + 2 < n as i64 {
+            let i = i as usize;
+            [i - 1, i, i + 1, i + 2]
+        } else {
+            [0, 1, 2, 3].map(|q| mirror(i - 1 + q as i64, n))
+        };
+        (index, weights(t).map(|x| x as f32))
+    }
+
+    /// The spline's value at world position `w`; NaN for a NaN position. Σ over the 4×4×4
+    /// neighbourhood of c · wx·wy·wz, in f64.
+    pub fn value(&self, w: [f64; 3]) -> f64 {
+        let [(ix, wx), (iy, wy), (iz, wz)] = [0, 1, 2].map(|a| self.value_tap(a, w[a]));
         let [nx, ny, _] = self.dims;
         let mut total = 0.0;
-        for (kz, &fz) in t[2].index.iter().zip(&wz) {
-            for (ky, &fy) in t[1].index.iter().zip(&wy) {
+        for (kz, &fz) in iz.iter().zip(&wz) {
+            for (ky, &fy) in iy.iter().zip(&wy) {
                 let row = &self.coefficients[(kz * ny + ky) * nx..];
-                let line: f64 = t[0]
-                    .index
+                let line: f64 = ix
                     .iter()
                     .zip(&wx)
                     .map(|(&kx, &fx)| fx as f64 * row[kx] as f64)
@@ -128,12 +145,6 @@ impl BSpline {
             }
         }
         total
-    }
-
-    /// The spline's value at world position `w`; NaN for a NaN position.
-    pub fn value(&self, w: [f64; 3]) -> f64 {
-        let t = self.taps(w);
-        self.sum(&t, t[0].w, t[1].w, t[2].w)
     }
 
     /// Value and gradient (world units: d/dx of the world coordinate) at world position `w`.
