@@ -16,6 +16,8 @@
 
 use std::sync::OnceLock;
 
+use rayon::prelude::*;
+
 use crate::lattice::LatticeKind;
 
 use super::coefficient::dequantize;
@@ -112,8 +114,10 @@ impl SurfaceBand {
             bricks: vec![NONE; dims[0] * dims[1] * dims[2]],
             slots: Vec::new(),
         };
+        // In parallel: a band of a million points spends most of its placing here.
         let places: Vec<(usize, usize)> = keys
-            .iter()
+            .par_iter()
+            .with_min_len(1 << 14)
             .map(|&k| {
                 band.place(unpack(k))
                     .expect("every band point is in the grid")
