@@ -21,6 +21,8 @@ Not part of the build or of CI: it needs VTK and numpy from PyPI.
     python3 -m venv /tmp/vtkref && /tmp/vtkref/bin/pip install vtk numpy
     cargo build --release
     /tmp/vtkref/bin/python benches/reference/oneshot_vs_vtk.py --sizes 128 256 --runs 5
+Several --binary values (say, a build of main and one of a branch) run in turn in every
+round, each against the same VTK runs.
 """
 import argparse
 import json
@@ -143,7 +145,9 @@ def main():
                     help="volume sides n (n^3 samples)")
     ap.add_argument("--image", type=int, default=256, help="image side in pixels")
     ap.add_argument("--runs", type=int, default=5)
-    ap.add_argument("--binary", default=os.path.join(ROOT, "target", "release", "latticeray"))
+    ap.add_argument("--binary", nargs="+",
+                    default=[os.path.join(ROOT, "target", "release", "latticeray")],
+                    help="latticeray binaries, each run in turn with VTK (e.g. main's and yours)")
     ap.add_argument("--keep", default="", help="directory for the volumes and outputs")
     ap.add_argument("--vtk-first-frame", default="", help=argparse.SUPPRESS)
     ap.add_argument("--n", type=int, default=128, help=argparse.SUPPRESS)
@@ -155,40 +159,44 @@ def main():
 
     work = args.keep or tempfile.mkdtemp(prefix="oneshot_vs_vtk_")
     os.makedirs(work, exist_ok=True)
-    print(f"latticeray {args.binary}; {args.runs} interleaved runs each; files in {work}")
-    hdr = (f"{'volume':>7s} {'lr total ms':>11s} {'vtk ms':>8s} {'vtk/lr':>6s} "
+    print(f"latticeray {' '.join(args.binary)}; {args.runs} interleaved runs each; "
+          f"files in {work}")
+    hdr = (f"{'volume':>7s} {'binary':>6s} {'lr total ms':>11s} {'vtk ms':>8s} {'vtk/lr':>6s} "
            f"{'lr wall s':>9s} {'vtk wall s':>10s} {'lr RSS MB':>9s} {'vtk RSS MB':>10s} "
            f"{'input MB':>8s}  lr stages (median ms)")
     print(hdr)
     print("-" * len(hdr))
+    med = statistics.median
     for n in args.sizes:
         raw = os.path.join(work, f"ml{n}.f32")
         if not os.path.exists(raw):
             write_volume(n, raw)
         scene = os.path.join(work, f"ml{n}.json")
         write_scene(n, raw, scene, args.image)
-        out = os.path.join(work, f"out{n}")
-        lr, vtk, lr_wall, vtk_wall, lr_rss, vtk_rss, stages = [], [], [], [], [], [], []
+        lr = {b: dict(total=[], wall=[], rss=[], stages=[]) for b in args.binary}
+        vtk, vtk_wall, vtk_rss = [], [], []
         for _ in range(args.runs):
-            t, rss, wall = run_latticeray(args.binary, scene, out)
-            lr.append(t["total"])
-            lr_rss.append(rss)
-            lr_wall.append(wall)
-            stages.append(t)
+            for i, b in enumerate(args.binary):
+                t, rss, wall = run_latticeray(b, scene, os.path.join(work, f"out{n}_{i}"))
+                lr[b]["total"].append(t["total"])
+                lr[b]["rss"].append(rss)
+                lr[b]["wall"].append(wall)
+                lr[b]["stages"].append(t)
             ms, rss, wall = run_vtk(raw, n, args.image)
             vtk.append(ms)
             vtk_rss.append(rss)
             vtk_wall.append(wall)
-        med = statistics.median
-        stage_text = " ".join(
-            f"{k} {med(s[k] for s in stages):.0f}"
-            for k in ["load", "resample", "surface", "render"])
-        print(f"{f'{n}^3':>7s} {med(lr):11.1f} {med(vtk):8.1f} {med(vtk) / med(lr):6.2f} "
-              f"{med(lr_wall):9.2f} {med(vtk_wall):10.2f} {max(lr_rss):9.0f} "
-              f"{max(vtk_rss):10.0f} {os.path.getsize(raw) / 2**20:8.0f}  {stage_text}",
-              flush=True)
-        print(f"        latticeray totals {sorted(round(x) for x in lr)}, "
-              f"VTK {sorted(round(x) for x in vtk)}")
+        for i, b in enumerate(args.binary):
+            r = lr[b]
+            stage_text = " ".join(
+                f"{k} {med(s[k] for s in r['stages']):.0f}"
+                for k in ["load", "resample", "surface", "render"])
+            print(f"{f'{n}^3':>7s} {i:6d} {med(r['total']):11.1f} {med(vtk):8.1f} "
+                  f"{med(vtk) / med(r['total']):6.2f} {med(r['wall']):9.2f} "
+                  f"{med(vtk_wall):10.2f} {max(r['rss']):9.0f} {max(vtk_rss):10.0f} "
+                  f"{os.path.getsize(raw) / 2**20:8.0f}  {stage_text}", flush=True)
+            print(f"               latticeray {i} totals {sorted(round(x) for x in r['total'])}")
+        print(f"               VTK {sorted(round(x) for x in vtk)}")
     return 0
 
 
