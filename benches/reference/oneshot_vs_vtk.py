@@ -47,10 +47,19 @@ def camera(n):
 
 
 def write_volume(n, path):
+    """The signal of vtk_marschner_lobb.py (x fastest), written one z-slice at a time so
+    that 512^3 needs no more memory than a slice."""
     import numpy as np
     sys.path.insert(0, HERE)
-    from vtk_marschner_lobb import marschner_lobb
-    marschner_lobb(n).astype("<f4").tofile(path)
+    from vtk_marschner_lobb import ALPHA, F_M
+    t = np.linspace(-1.0, 1.0, n)
+    y, x = np.meshgrid(t, t, indexing="ij")
+    r = np.sqrt(x * x + y * y)
+    rho_r = np.cos(2.0 * np.pi * F_M * np.cos(np.pi * r / 2.0))
+    with open(path, "wb") as f:
+        for z in t:
+            rho = (1.0 - np.sin(np.pi * z / 2.0) + ALPHA * (1.0 + rho_r)) / (2.0 * (1.0 + ALPHA))
+            rho.astype("<f4").tofile(f)
 
 
 def write_scene(n, raw, path, size):
@@ -145,6 +154,8 @@ def main():
                     help="volume sides n (n^3 samples)")
     ap.add_argument("--image", type=int, default=256, help="image side in pixels")
     ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--no-vtk", action="store_true",
+                    help="latticeray only (time and peak RSS), e.g. for 512^3")
     ap.add_argument("--binary", nargs="+",
                     default=[os.path.join(ROOT, "target", "release", "latticeray")],
                     help="latticeray binaries, each run in turn with VTK (e.g. main's and yours)")
@@ -182,7 +193,7 @@ def main():
                 lr[b]["rss"].append(rss)
                 lr[b]["wall"].append(wall)
                 lr[b]["stages"].append(t)
-            ms, rss, wall = run_vtk(raw, n, args.image)
+            ms, rss, wall = (float("nan"),) * 3 if args.no_vtk else run_vtk(raw, n, args.image)
             vtk.append(ms)
             vtk_rss.append(rss)
             vtk_wall.append(wall)

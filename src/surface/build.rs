@@ -454,10 +454,12 @@ impl CellEstimator<'_> {
     }
 }
 
-/// Every band cell, in no particular order and some more than once: object samples with a non-object face neighbour, and those
-/// neighbours (which may lie just outside the box). Scans each coset row by row, finding
-/// neighbours by offsets within the cosets' grids (see `face_neighbour_steps`): most
-/// samples are interior, and this keeps their 6 to 14 tests to a load and a compare each.
+/// Every band cell, in no particular order: object samples with a non-object face
+/// neighbour, non-object samples with an object one, and the face neighbours outside the
+/// box of object samples on its faces (those may repeat). Scans each coset row by row,
+/// finding neighbours by offsets within the cosets' grids (see `face_neighbour_steps`):
+/// whole rows are combined with their neighbour rows (this vectorises), and only the few
+/// samples on the surface are looked at one by one.
 fn band_keys(classification: &Classification) -> Vec<BandKey> {
     let layout = classification.layout();
     let flags = classification.flags();
@@ -478,8 +480,8 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
     rows.par_iter()
         .with_min_len(16)
         .fold(
-            || (Vec::new(), Vec::new()),
-            |(mut acc, mut interior), &(c, j, k)| {
+            || (Vec::new(), Vec::new(), Vec::new()),
+            |(mut acc, mut interior, mut touches), &(c, j, k)| {
                 let coset = &cosets[c];
                 let n = coset.dims[0];
                 let row = coset.base + (k * coset.dims[1] + j) * n;
@@ -500,16 +502,17 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
                         })
                     })
                     .collect();
-                // interior[i]: sample i and all its face neighbours are object. Whole rows
-                // are ANDed together (this vectorises); only the few samples left on the
-                // surface are looked at one by one below.
+                // interior[i]: sample i and all its face neighbours are object (0 or 1, so
+                // ANDed with a neighbour's flags it keeps just the object bit);
+                // touches[i]: some face neighbour inside the box is object.
                 interior.clear();
-                // 0 or 1: ANDed with a neighbour's flags it keeps just the object bit.
                 interior.extend(flags[row..row + n].iter().map(|f| f & OBJECT));
+                touches.clear();
+                touches.resize(n, 0u8);
                 for nr in &neighbour_rows {
                     let Some((start, dx, len)) = *nr else {
                         interior.fill(0);
-                        break;
+                        continue;
                     };
                     // i + dx must lie in [0, len).
                     let lo = (-dx).clamp(0, n as i64) as usize;
@@ -520,35 +523,39 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
                         continue;
                     }
                     let from = (start as i64 + lo as i64 + dx) as usize;
-                    for (a, &b) in interior[lo..hi]
+                    for ((a, t), &b) in interior[lo..hi]
                         .iter_mut()
+                        .zip(&mut touches[lo..hi])
                         .zip(&flags[from..from + hi - lo])
                     {
                         *a &= b;
+                        *t |= b & OBJECT;
                     }
                 }
                 for i in 0..n {
-                    if flags[row + i] & OBJECT == 0 || interior[i] != 0 {
+                    let object = flags[row + i] & OBJECT != 0;
+                    if (object && interior[i] != 0) || (!object && touches[i] == 0) {
                         continue;
                     }
                     let p = [0, 1, 2].map(|a| coset.first[a] + stride * [i, j, k][a] as i64);
+                    acc.push(pack(p));
+                    if !object {
+                        continue;
+                    }
+                    // Its face neighbours outside the box are non-object band cells that no
+                    // row of the box holds.
                     for (f, nr) in neighbour_rows.iter().enumerate() {
-                        let neighbour_object = nr.is_some_and(|(start, dx, len)| {
-                            let i2 = i as i64 + dx;
-                            (0..len as i64).contains(&i2)
-                                && flags[start + i2 as usize] & OBJECT != 0
-                        });
-                        if !neighbour_object {
-                            let m = faces[f];
-                            acc.push(pack(add_i(p, m)));
+                        let outside = nr
+                            .is_none_or(|(_, dx, len)| !(0..len as i64).contains(&(i as i64 + dx)));
+                        if outside {
+                            acc.push(pack(add_i(p, faces[f])));
                         }
                     }
-                    acc.push(pack(p));
                 }
-                (acc, interior)
+                (acc, interior, touches)
             },
         )
-        .map(|(acc, _)| acc)
+        .map(|(acc, _, _)| acc)
         .reduce(Vec::new, |mut a, mut b| {
             a.append(&mut b);
             a

@@ -164,7 +164,10 @@ pub fn load_path(path: &Path, raw: Option<&RawSpec>) -> Result<CubicVolume, Volu
         let file = BufReader::with_capacity(FILE_BUFFER, open(path)?);
         return metaimage::read_metaimage_from(file, &name, path.parent(), MAX_SAMPLES);
     }
-    read_stream(open(path)?, raw, MAX_SAMPLES, &name)
+    match raw {
+        Some(spec) => raw::read_raw_file(open(path)?, spec, &name, MAX_SAMPLES),
+        None => read_stream(open(path)?, raw, MAX_SAMPLES, &name),
+    }
 }
 
 fn open(path: &Path) -> Result<File, VolumeError> {

@@ -55,9 +55,39 @@ pub(crate) fn read_raw_from<R: Read>(
     name: &str,
     max_samples: u64,
 ) -> Result<CubicVolume, VolumeError> {
+    read_raw_reserved(reader, spec, name, max_samples, None)
+}
+
+/// `read_raw_from` of a file of `len` bytes: when that is the spec's byte count, its
+/// samples are read into one allocation of the right size.
+pub(crate) fn read_raw_file(
+    file: std::fs::File,
+    spec: &RawSpec,
+    name: &str,
+    max_samples: u64,
+) -> Result<CubicVolume, VolumeError> {
+    let len = file.metadata().ok().map(|m| m.len());
+    read_raw_reserved(file, spec, name, max_samples, len)
+}
+
+fn read_raw_reserved<R: Read>(
+    reader: R,
+    spec: &RawSpec,
+    name: &str,
+    max_samples: u64,
+    len: Option<u64>,
+) -> Result<CubicVolume, VolumeError> {
     let count = spec.sample_count()?;
     sample::check_decoded(count, spec.dtype, max_samples)?;
-    let data = sample::read_samples(reader, count, spec.dtype, spec.endian, Scale::IDENTITY)
-        .map_err(|f| sample::failure(name, f))?;
+    let exact = len == Some(spec.byte_count()?);
+    let data = sample::read_samples_into(
+        reader,
+        count,
+        spec.dtype,
+        spec.endian,
+        Scale::IDENTITY,
+        exact,
+    )
+    .map_err(|f| sample::failure(name, f))?;
     sample::finite_volume(spec.dims, spec.spacing, data)
 }

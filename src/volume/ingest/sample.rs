@@ -161,17 +161,32 @@ const CHUNK_BYTES: usize = 1 << 20;
 /// to f32. Short or long input is a `ByteCount` error (trailing bytes are an error: they
 /// mean the header or the raw spec does not describe the data).
 pub(crate) fn read_samples<R: Read>(
-    mut reader: R,
+    reader: R,
     count: usize,
     dtype: DType,
     endian: Endian,
     scale: Scale,
 ) -> Result<Vec<f32>, ReadFailure> {
-    let size = dtype.size();
-    let expected = (count as u64) * size as u64;
     // Grow with the data rather than trusting the header with one big allocation: a short
     // body claiming a huge volume then fails after reading what it has.
-    let mut out: Vec<f32> = Vec::with_capacity(count.min(CHUNK_BYTES));
+    read_samples_into(reader, count, dtype, endian, scale, false)
+}
+
+/// `read_samples`, into one allocation of `count` samples when `exact` (the caller knows
+/// the bytes are there: a file of exactly that length), which spares the growing vector
+/// its copies and its doubled peak.
+pub(crate) fn read_samples_into<R: Read>(
+    mut reader: R,
+    count: usize,
+    dtype: DType,
+    endian: Endian,
+    scale: Scale,
+    exact: bool,
+) -> Result<Vec<f32>, ReadFailure> {
+    let size = dtype.size();
+    let expected = (count as u64) * size as u64;
+    let reserve = if exact { count } else { count.min(CHUNK_BYTES) };
+    let mut out: Vec<f32> = Vec::with_capacity(reserve);
     let mut buf = vec![0u8; CHUNK_BYTES];
     let mut got: u64 = 0;
     while got < expected {
