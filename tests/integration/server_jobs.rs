@@ -234,8 +234,11 @@ fn server_cancel_mid_resample_surface_or_solve_frees_the_worker_within_a_second(
     // Resampling 96³ onto FCC at density 64 (5.7·10⁷ samples).
     let resampling = submit(addr, &on_rough(64.0, "moments"));
     let resample = cancel_in_stage(addr, &resampling, 0.0, Duration::from_millis(30));
-    // The gradient estimator over a band of 1.8·10⁶ cells (FCC at density 2).
-    let estimating = submit(addr, &on_rough(2.0, "gradient"));
+    // The gradient estimator over a band of 1.8·10⁶ cells (FCC at density 2); an offset
+    // surface keeps its hits on the band's coefficients, so they are estimated at the build.
+    let mut offset = on_rough(2.0, "gradient");
+    offset["surface"]["offset"] = json!(0.1);
+    let estimating = submit(addr, &offset);
     let surface = cancel_in_stage(addr, &estimating, 0.2, Duration::from_millis(300));
     // The lattice spline's conjugate-gradient solve of a synthetic volume on FCC.
     let mut s = scene(
