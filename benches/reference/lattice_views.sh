@@ -18,7 +18,7 @@ print(json.dumps({
     "volume": {"synthetic": {"kind": "marschner_lobb", "size": [41, 41, 41]}},
     "lattice": {"kind": sys.argv[2], "density": 1}, "surface": {"estimator": "gradient"},
     "camera": {"eye": eye, "target": [20, 20, 20], "up": up},
-    "image": {"width": 256, "height": 256}, "outputs": ["color"]}))
+    "image": {"width": 256, "height": 256}, "outputs": ["color", "errors"]}))
 P
     $BIN render scene.json --out out > /dev/null 2> err.txt || { echo "view $d $l FAILED: $(cat err.txt)"; exit 1; }
     python3 -c "

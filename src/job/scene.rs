@@ -279,13 +279,15 @@ pub struct ImageSpec {
 }
 
 /// One of the scene's `"outputs"` (the files `depth.npy`, `normal.npy`; `color` is
-/// `image.png`; `animation` is `animation.png`, the colour frames as an animated PNG).
+/// `image.png`; `errors` is the comparison with a synthetic volume's analytic surface in
+/// `stats.json`; `animation` is `animation.png`, the colour frames as an animated PNG).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum OutputKind {
     Color,
     Depth,
     Normal,
+    Errors,
     Animation,
 }
 
@@ -380,8 +382,8 @@ impl Scene {
                 return Err(invalid(
                     "outputs",
                     format!(
-                        "{} is listed twice: expected each of color, depth, normal, animation \
-                         at most once",
+                        "{} is listed twice: expected each of color, depth, normal, errors, \
+                         animation at most once",
                         serde_json::to_string(kind).unwrap_or_default()
                     ),
                 ));

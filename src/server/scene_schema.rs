@@ -171,9 +171,10 @@ pub fn scene() -> Schema {
     );
     let outputs = ArrayBuilder::new()
         .items(items(one_of_strings(
-            &["color", "depth", "normal", "animation"],
-            "image.png, depth.npy, normal.npy (per frame), animation.png (the colour frames \
-             as an animated PNG)",
+            &["color", "depth", "normal", "errors", "animation"],
+            "image.png, depth.npy, normal.npy (per frame); errors: stats.errors against the \
+             analytic surface (synthetic volumes only); animation.png (the colour frames as \
+             an animated PNG)",
         )))
         .unique_items(true)
         .description(Some("default [\"color\"]"));

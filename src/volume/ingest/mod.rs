@@ -176,7 +176,10 @@ pub fn load_path(path: &Path, raw: Option<&RawSpec>) -> Result<CubicVolume, Volu
     if lower.ends_with(".vti") {
         return vti::read_vti_from(open(path)?, &name, MAX_SAMPLES);
     }
-    read_stream(open(path)?, raw, MAX_SAMPLES, &name)
+    match raw {
+        Some(spec) => raw::read_raw_file(open(path)?, spec, &name, MAX_SAMPLES),
+        None => read_stream(open(path)?, raw, MAX_SAMPLES, &name),
+    }
 }
 
 fn open(path: &Path) -> Result<File, VolumeError> {
