@@ -164,10 +164,13 @@ fn a_list_of_cameras_renders_each_as_its_own_job_would() {
 
 #[test]
 fn the_errors_of_several_views_pool_their_pixels() {
-    let single = render(&scene(json!({"camera": camera(EYE)}), json!(["color"])));
+    let single = render(&scene(
+        json!({"camera": camera(EYE)}),
+        json!(["color", "errors"]),
+    ));
     let twice = render(&scene(
         json!({"cameras": [camera(EYE), camera(EYE)]}),
-        json!(["color"]),
+        json!(["color", "errors"]),
     ));
     let (one, two) = (single.stats.errors.unwrap(), twice.stats.errors.unwrap());
     assert_eq!(two.compared_pixels, 2 * one.compared_pixels);
