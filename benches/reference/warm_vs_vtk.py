@@ -1,0 +1,141 @@
+#!/usr/bin/env python3
+"""Warm frames side by side: a job of many views in `latticeray render` against VTK's
+re-renders, on the same Marschner-Lobb samples (a raw float32 file, as oneshot_vs_vtk.py
+writes it), the same camera and image size, in interleaved rounds.
+
+- latticeray: one job whose camera orbits by 0.5 degrees a frame about the volume's
+  vertical axis (`"orbit": {"frames": F, "degrees": 0.5 F}`), BCC at density 1, one ray a
+  pixel; the figure is the median `stats.frames[k].render_ms` of the frames after the
+  first (the surface is built once, so every later frame is warm).
+- VTK: vtkFixedPointVolumeRayCastMapper (the set-up of vtk_marschner_lobb.py) renders the
+  first frame, then F - 1 frames each after `camera.Azimuth(0.5)`; the figure is the
+  median time of those re-renders.
+
+It prints both medians and their ratio (VTK / latticeray: above 1 means latticeray is
+faster), per image size. Not part of the build or of CI: it needs VTK and numpy.
+    python3 -m venv /tmp/vtkref && /tmp/vtkref/bin/pip install vtk numpy
+    cargo build --release
+    /tmp/vtkref/bin/python benches/reference/warm_vs_vtk.py --images 256 512 --runs 3
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+from oneshot_vs_vtk import camera, write_volume  # noqa: E402
+
+STEP_DEG = 0.5
+
+
+def latticeray_frames(binary, raw, n, size, frames, work):
+    eye, target = camera(n)
+    scene = {
+        "volume": {"file": {"path": raw, "dims": [n, n, n], "dtype": "f32",
+                            "endian": "little"}},
+        "lattice": {"kind": "bcc", "density": 1},
+        "iso": 0.5,
+        "camera": {"eye": eye, "target": target, "up": [0, 0, 1], "fov_deg": 30},
+        "orbit": {"frames": frames, "degrees": STEP_DEG * frames},
+        "image": {"width": size, "height": size},
+        "outputs": ["color"],
+    }
+    path = os.path.join(work, f"warm{n}_{size}.json")
+    with open(path, "w") as f:
+        json.dump(scene, f)
+    out = os.path.join(work, f"warm{n}_{size}")
+    p = subprocess.run([binary, "render", path, "--out", out], capture_output=True, text=True)
+    if p.returncode != 0:
+        sys.exit(f"latticeray failed:\n{p.stderr[-2000:]}")
+    with open(os.path.join(out, "stats.json")) as f:
+        stats = json.load(f)
+    return [fr["render_ms"] for fr in stats["frames"][1:]]
+
+
+def vtk_frames(raw, n, size, frames):
+    cmd = [sys.executable, os.path.abspath(__file__), "--vtk", raw, "--n", str(n),
+           "--size", str(size), "--frames", str(frames)]
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    if p.returncode != 0:
+        sys.exit(f"VTK failed:\n{p.stderr[-2000:]}")
+    return [float(v) for v in p.stdout.split()]
+
+
+def vtk_rerenders(raw, n, size, frames):
+    """In its own process: the first frame, then each re-render after a 0.5-degree turn."""
+    import numpy as np
+    import vtk_marschner_lobb as ref
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonCore import vtkLogger
+    from vtkmodules.vtkCommonDataModel import vtkImageData
+    from vtkmodules.vtkRenderingCore import vtkCamera
+
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
+    img = vtkImageData()
+    img.SetDimensions(n, n, n)
+    img.SetSpacing(1.0, 1.0, 1.0)
+    img.SetOrigin(0.0, 0.0, 0.0)
+    img.GetPointData().SetScalars(numpy_to_vtk(np.fromfile(raw, dtype="<f4"), deep=True))
+    rw, ren, _ = ref.build_scene(img, 1.0, size, auto_adjust=False)
+    eye, target = camera(n)
+    cam = vtkCamera()
+    cam.SetPosition(*eye)
+    cam.SetFocalPoint(*target)
+    cam.SetViewAngle(30.0)
+    cam.SetViewUp(0.0, 0.0, 1.0)
+    ren.SetActiveCamera(cam)
+    ren.ResetCameraClippingRange()
+    wait = getattr(rw, "WaitForCompletion", None)
+    rw.Render()
+    times = []
+    for _ in range(frames - 1):
+        cam.Azimuth(STEP_DEG)
+        ren.ResetCameraClippingRange()
+        t0 = time.perf_counter()
+        rw.Render()
+        if wait:
+            wait()
+        times.append((time.perf_counter() - t0) * 1e3)
+    rw.Finalize()
+    print(" ".join(f"{t:.3f}" for t in times))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--n", type=int, default=128, help="volume side (n^3 samples)")
+    ap.add_argument("--images", type=int, nargs="+", default=[256, 512])
+    ap.add_argument("--frames", type=int, default=21)
+    ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--binary", default=os.path.join(ROOT, "target", "release", "latticeray"))
+    ap.add_argument("--vtk", default="", help=argparse.SUPPRESS)
+    ap.add_argument("--size", type=int, default=256, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.vtk:
+        vtk_rerenders(args.vtk, args.n, args.size, args.frames)
+        return 0
+    work = tempfile.mkdtemp(prefix="warm_vs_vtk_")
+    raw = os.path.join(work, f"ml{args.n}.f32")
+    write_volume(args.n, raw)
+    med = statistics.median
+    print(f"ML {args.n}^3 f32, BCC rho 1, {args.frames} frames 0.5 deg apart, "
+          f"{args.runs} interleaved rounds; medians of the frames after the first")
+    print(f"{'image':>6s} {'latticeray ms':>13s} {'VTK ms':>8s} {'VTK/latticeray':>14s}")
+    for size in args.images:
+        lr, vtk = [], []
+        for _ in range(args.runs):
+            lr += latticeray_frames(args.binary, raw, args.n, size, args.frames, work)
+            vtk += vtk_frames(raw, args.n, size, args.frames)
+        print(f"{size:>5d}² {med(lr):13.1f} {med(vtk):8.1f} {med(vtk) / med(lr):14.2f}",
+              flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
