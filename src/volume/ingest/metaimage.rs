@@ -59,6 +59,12 @@ fn bad_line(line: usize, message: String) -> VolumeError {
     VolumeError::MetaImageHeader { line, message }
 }
 
+/// A MetaImage volume from a stream holding its header and its samples (`.mha`,
+/// `ElementDataFile = LOCAL`).
+pub fn read_metaimage<R: BufRead>(reader: R) -> Result<CubicVolume, VolumeError> {
+    read_metaimage_from(reader, "the MetaImage input", None, sample::MAX_SAMPLES)
+}
+
 /// A MetaImage volume from a stream. `header_dir` is the directory a detached data file is
 /// resolved in; without it only `ElementDataFile = LOCAL` is accepted.
 pub(crate) fn read_metaimage_from<R: BufRead>(

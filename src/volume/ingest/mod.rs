@@ -30,6 +30,7 @@ use std::path::Path;
 
 pub use dicom::read_dicom_series;
 pub use lattice_raw::{layout_for, read_lattice_raw};
+pub use metaimage::read_metaimage;
 pub use nii::read_nifti;
 pub use nrrd::{parse_nrrd_header, read_nrrd, NrrdEncoding, NrrdHeader};
 pub use raw::{parse_raw, read_raw, RawSpec};
