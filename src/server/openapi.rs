@@ -9,7 +9,7 @@ use super::error::{ErrorBody, ErrorDetail};
 use super::routes::*;
 use super::scene_schema;
 use super::store::JobStatus;
-use super::views::{Health, JobList, JobView, VolumeView};
+use super::views::{Health, JobList, JobView, VolumeList, VolumeView};
 
 #[derive(OpenApi)]
 #[openapi(
@@ -17,27 +17,29 @@ use super::views::{Health, JobList, JobView, VolumeView};
         title = "latticeray",
         description = "Ray casting of volumes on BCC and FCC lattices. Errors are \
                        {\"error\": {\"code\", \"message\"}}. With LATTICERAY_TOKEN set, every \
-                       endpoint but /healthz, /readyz and /openapi.json needs \
+                       endpoint but /healthz, /readyz, /openapi.json and the page (/, \
+                       /page.js, /page.css) needs \
                        `Authorization: Bearer <token>` (scheme in any case)."
     ),
     paths(
-        upload_volume, create_synthetic, get_volume, delete_volume,
+        upload_volume, list_volumes, create_synthetic, get_volume, delete_volume,
         submit_job, list_jobs, get_job, cancel_job,
         job_image, job_depth, job_normal, job_stats,
-        healthz, readyz, openapi_document, metrics
+        healthz, readyz, openapi_document, metrics, page_index
     ),
-    components(schemas(VolumeView, JobView, JobList, JobStatus, Health, ErrorBody, ErrorDetail)),
+    components(schemas(VolumeView, VolumeList, JobView, JobList, JobStatus, Health, ErrorBody, ErrorDetail)),
     modifiers(&BearerToken),
     tags(
         (name = "volumes", description = "Input volumes, content-addressed."),
         (name = "jobs", description = "Render jobs and their results."),
-        (name = "system", description = "Health and metrics.")
+        (name = "system", description = "Health and metrics."),
+        (name = "page", description = "The web page for people.")
     )
 )]
 struct ApiDoc;
 
 /// The endpoints that answer without a token.
-pub const PUBLIC_PATHS: [&str; 3] = ["/healthz", "/readyz", "/openapi.json"];
+pub const PUBLIC_PATHS: [&str; 4] = ["/healthz", "/readyz", "/openapi.json", "/"];
 
 /// The bearer token (on every operation but the public ones), and the scene and synthetic schemas (hand-built in `scene_schema`:
 /// their types are the pipeline's, which knows nothing of OpenAPI) as the bodies of the

@@ -69,6 +69,9 @@ pub struct JobView {
     #[serde(skip_serializing_if = "Option::is_none")]
     #[schema(value_type = Option<Object>)]
     pub stats: Option<serde_json::Value>,
+    /// The scene as accepted (what the page turns to submit the next view).
+    #[schema(value_type = Object)]
+    pub scene: serde_json::Value,
     /// Milliseconds since the Unix epoch.
     pub created_ms: i64,
 }
@@ -92,9 +95,16 @@ impl JobView {
                 .stats
                 .as_deref()
                 .and_then(|s| serde_json::from_str(s).ok()),
+            scene: serde_json::from_str(&job.scene).unwrap_or(serde_json::Value::Null),
             created_ms: job.created_ms,
         }
     }
+}
+
+/// `GET /v1/volumes`.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct VolumeList {
+    pub volumes: Vec<VolumeView>,
 }
 
 /// `GET /v1/jobs`.

@@ -34,6 +34,7 @@ mod server_errors;
 mod server_jobs;
 mod server_limits;
 mod server_openapi;
+mod server_page;
 mod server_ready;
 mod server_restart;
 mod stress_suite;

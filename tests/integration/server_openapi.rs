@@ -82,7 +82,7 @@ fn server_openapi_examples_run_against_the_live_server() {
     let mut volume_id = String::new();
     let mut job_id = String::new();
     for (path, method, op) in &operations {
-        let public = ["/healthz", "/readyz", "/openapi.json"].contains(&path.as_str());
+        let public = ["/healthz", "/readyz", "/openapi.json", "/"].contains(&path.as_str());
         let secured = op["security"][0]["bearer"].is_array();
         assert_eq!(
             secured, !public,

@@ -3,6 +3,7 @@
 //! for the configured origins.
 
 mod jobs;
+mod page;
 mod system;
 mod volumes;
 
@@ -34,6 +35,7 @@ pub use jobs::__path_job_normal;
 pub use jobs::__path_job_stats;
 pub use jobs::__path_list_jobs;
 pub use jobs::__path_submit_job;
+pub use page::__path_page_index;
 pub use system::__path_healthz;
 pub use system::__path_metrics;
 pub use system::__path_openapi_document;
@@ -41,11 +43,15 @@ pub use system::__path_readyz;
 pub use volumes::__path_create_synthetic;
 pub use volumes::__path_delete_volume;
 pub use volumes::__path_get_volume;
+pub use volumes::__path_list_volumes;
 pub use volumes::__path_upload_volume;
 
 pub fn router(state: Arc<AppState>) -> Router {
     let api = Router::new()
-        .route("/v1/volumes", post(volumes::upload_volume))
+        .route(
+            "/v1/volumes",
+            post(volumes::upload_volume).get(volumes::list_volumes),
+        )
         .route("/v1/volumes/synthetic", post(volumes::create_synthetic))
         .route(
             "/v1/volumes/{id}",
@@ -63,6 +69,9 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/healthz", get(system::healthz))
         .route("/readyz", get(system::readyz))
         .route("/openapi.json", get(system::openapi_document))
+        .route("/", get(page::page_index))
+        .route("/page.js", get(page::page_script))
+        .route("/page.css", get(page::page_style))
         .merge(api)
         .fallback(unknown_route)
         .method_not_allowed_fallback(method_not_allowed)

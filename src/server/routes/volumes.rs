@@ -18,7 +18,7 @@ use crate::server::error::{ApiError, ErrorBody};
 use crate::server::ids::{self, now_ms, VOLUME_ID_PREFIX};
 use crate::server::state::AppState;
 use crate::server::store::{VolumeRecord, VolumeSource};
-use crate::server::views::VolumeView;
+use crate::server::views::{VolumeList, VolumeView};
 use crate::volume::ingest::{read_stream, DType, Endian, RawSpec};
 use crate::volume::synthetic::SyntheticSpec;
 use crate::volume::CubicVolume;
@@ -291,6 +291,23 @@ pub async fn create_synthetic(
     })
     .await?;
     Ok(created(view))
+}
+
+/// Every stored volume, oldest first.
+#[utoipa::path(get, path = "/v1/volumes", tag = "volumes",
+    responses(
+        (status = 200, description = "The volumes.", body = VolumeList),
+        (status = 401, description = "Token missing or wrong.", body = ErrorBody)))]
+pub async fn list_volumes(
+    State(state): State<Arc<AppState>>,
+) -> Result<Json<VolumeList>, ApiError> {
+    let list = blocking(&state, |s| {
+        Ok(VolumeList {
+            volumes: s.store.volumes()?.iter().map(VolumeView::of).collect(),
+        })
+    })
+    .await?;
+    Ok(Json(list))
 }
 
 /// A stored volume's description.

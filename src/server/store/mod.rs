@@ -21,6 +21,8 @@ pub trait Store: Send + Sync {
     /// Inserts the volume unless one with its id exists; true when it was inserted.
     fn put_volume(&self, volume: &VolumeRecord) -> Result<bool, StoreError>;
     fn volume(&self, id: &str) -> Result<Option<VolumeRecord>, StoreError>;
+    /// Every volume, oldest first.
+    fn volumes(&self) -> Result<Vec<VolumeRecord>, StoreError>;
     /// True when there was one.
     fn delete_volume(&self, id: &str) -> Result<bool, StoreError>;
 

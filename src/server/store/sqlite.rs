@@ -57,6 +57,51 @@ fn add_scanner_column(conn: &Connection) -> Result<(), StoreError> {
     Ok(())
 }
 
+const VOLUME_COLUMNS: &str = "id, dims, spacing, bytes, synthetic, created_ms, to_scanner";
+
+/// A volume record from a row of `VOLUME_COLUMNS`; a row that does not decode is corrupt.
+fn volume_from_row(row: &Row<'_>) -> rusqlite::Result<Result<VolumeRecord, StoreError>> {
+    let id: String = row.get(0)?;
+    let dims: String = row.get(1)?;
+    let spacing: String = row.get(2)?;
+    let bytes: i64 = row.get(3)?;
+    let synthetic: Option<String> = row.get(4)?;
+    let created_ms: i64 = row.get(5)?;
+    let to_scanner: Option<String> = row.get(6)?;
+    Ok(volume_record(
+        id, &dims, &spacing, bytes, synthetic, created_ms, to_scanner,
+    ))
+}
+
+fn volume_record(
+    id: String,
+    dims: &str,
+    spacing: &str,
+    bytes: i64,
+    synthetic: Option<String>,
+    created_ms: i64,
+    to_scanner: Option<String>,
+) -> Result<VolumeRecord, StoreError> {
+    let source = match synthetic {
+        None => VolumeSource::Samples,
+        Some(json) => {
+            VolumeSource::Synthetic(SyntheticSpec::from_json(&json).map_err(|e| corrupt(&id, e))?)
+        }
+    };
+    Ok(VolumeRecord {
+        dims: serde_json::from_str(dims).map_err(|e| corrupt(&id, e))?,
+        spacing: serde_json::from_str(spacing).map_err(|e| corrupt(&id, e))?,
+        bytes: bytes.max(0) as u64,
+        source,
+        created_ms,
+        to_scanner: match to_scanner {
+            None => Affine::IDENTITY,
+            Some(json) => serde_json::from_str(&json).map_err(|e| corrupt(&id, e))?,
+        },
+        id,
+    })
+}
+
 fn corrupt(id: &str, problem: impl ToString) -> StoreError {
     StoreError::Corrupt {
         id: id.to_string(),
@@ -138,45 +183,25 @@ impl Store for SqliteStore {
     }
 
     fn volume(&self, id: &str) -> Result<Option<VolumeRecord>, StoreError> {
-        let row = self
-            .conn()
-            .query_row(
-                "SELECT dims, spacing, bytes, synthetic, created_ms, to_scanner
-                 FROM volumes WHERE id = ?1",
-                [id],
-                |r| {
-                    Ok((
-                        r.get::<_, String>(0)?,
-                        r.get::<_, String>(1)?,
-                        r.get::<_, i64>(2)?,
-                        r.get::<_, Option<String>>(3)?,
-                        r.get::<_, i64>(4)?,
-                        r.get::<_, Option<String>>(5)?,
-                    ))
-                },
-            )
-            .optional()?;
-        let Some((dims, spacing, bytes, synthetic, created_ms, to_scanner)) = row else {
-            return Ok(None);
-        };
-        let source = match synthetic {
-            None => VolumeSource::Samples,
-            Some(json) => VolumeSource::Synthetic(
-                SyntheticSpec::from_json(&json).map_err(|e| corrupt(id, e))?,
-            ),
-        };
-        Ok(Some(VolumeRecord {
-            id: id.to_string(),
-            dims: serde_json::from_str(&dims).map_err(|e| corrupt(id, e))?,
-            spacing: serde_json::from_str(&spacing).map_err(|e| corrupt(id, e))?,
-            bytes: bytes.max(0) as u64,
-            source,
-            created_ms,
-            to_scanner: match to_scanner {
-                None => Affine::IDENTITY,
-                Some(json) => serde_json::from_str(&json).map_err(|e| corrupt(id, e))?,
-            },
-        }))
+        let conn = self.conn();
+        let mut stmt = conn.prepare(&format!(
+            "SELECT {VOLUME_COLUMNS} FROM volumes WHERE id = ?1"
+        ))?;
+        let found = stmt.query_row([id], volume_from_row).optional()?;
+        found.transpose()
+    }
+
+    fn volumes(&self) -> Result<Vec<VolumeRecord>, StoreError> {
+        let conn = self.conn();
+        let mut stmt = conn.prepare(&format!(
+            "SELECT {VOLUME_COLUMNS} FROM volumes ORDER BY created_ms, id"
+        ))?;
+        let rows = stmt.query_map([], volume_from_row)?;
+        let mut volumes = Vec::new();
+        for row in rows {
+            volumes.push(row??);
+        }
+        Ok(volumes)
     }
 
     fn delete_volume(&self, id: &str) -> Result<bool, StoreError> {
