@@ -15,6 +15,7 @@ mod ingest_raw;
 mod lattice_cones;
 mod lattice_degenerate;
 mod lattice_tracers;
+mod page_browser;
 mod render_accuracy;
 mod render_camera_vectors;
 mod render_features;
