@@ -55,7 +55,7 @@ pub fn read_dicom_series(
         if !is_dicom(&bytes) || name.rsplit('/').next() == Some("DICOMDIR") {
             continue;
         }
-        slices.push(parse_slice(name, &bytes)?);
+        slices.push(parse_slice(name, &bytes, max_series_bytes(max_samples))?);
     }
     assemble(slices, max_samples)
 }
@@ -65,7 +65,8 @@ pub(crate) fn is_dicom(bytes: &[u8]) -> bool {
     bytes.get(128..132) == Some(b"DICM")
 }
 
-fn parse_slice(name: String, bytes: &[u8]) -> Result<Slice, VolumeError> {
+fn parse_slice(name: String, bytes: &[u8], max_bytes: u64) -> Result<Slice, VolumeError> {
+    super::dicom_lengths::check_declared_lengths(&name, &bytes[128..], max_bytes)?;
     let object = OpenFileOptions::new()
         .read_preamble(ReadPreamble::Never)
         .from_reader(&bytes[128..])

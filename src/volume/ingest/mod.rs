@@ -15,6 +15,7 @@
 
 mod archive;
 mod dicom;
+mod dicom_lengths;
 mod gzip;
 mod lattice_raw;
 mod metaimage;
