@@ -46,6 +46,43 @@ fn too_long(name: &str, what: &str, len: u32, left: u64) -> VolumeError {
     ))
 }
 
+/// Value representations with a two-byte length; every other (unknown ones included, read
+/// as UN) has two reserved bytes and a four-byte length.
+const SHORT_VRS: [&[u8; 2]; 21] = [
+    b"AE", b"AS", b"AT", b"CS", b"DA", b"DS", b"DT", b"FL", b"FD", b"IS", b"LO", b"LT", b"PN",
+    b"SH", b"SL", b"SS", b"ST", b"TM", b"UI", b"UL", b"US",
+];
+
+/// The file meta group (explicit VR little endian, group 0002, right after "DICM"), whose
+/// reader also reserves each declared length: every long value must fit in the file.
+fn check_meta_lengths(name: &str, file: &[u8]) -> Result<(), VolumeError> {
+    let mut at = 4;
+    while let Some(head) = file.get(at..at + 8) {
+        if head[..2] != [2, 0] {
+            return Ok(());
+        }
+        let tag = format!(
+            "({:02X}{:02X},{:02X}{:02X})",
+            head[1], head[0], head[3], head[2]
+        );
+        let vr = [head[4], head[5]];
+        if SHORT_VRS.contains(&&vr) {
+            at += 8 + usize::from(u16::from_le_bytes([head[6], head[7]]));
+            continue;
+        }
+        let Some(len) = file.get(at + 8..at + 12) else {
+            return Ok(());
+        };
+        let len = u32::from_le_bytes([len[0], len[1], len[2], len[3]]);
+        let left = file.len().saturating_sub(at + 12) as u64;
+        if u64::from(len) > left {
+            return Err(too_long(name, &format!("meta element {tag}"), len, left));
+        }
+        at += 12 + len as usize;
+    }
+    Ok(())
+}
+
 /// Refuses `file` (from "DICM" on) when a value declares more bytes than follow it. A
 /// file the check cannot walk is left to the reader, which reports what is wrong.
 pub(crate) fn check_declared_lengths(
@@ -53,6 +90,7 @@ pub(crate) fn check_declared_lengths(
     file: &[u8],
     max_bytes: u64,
 ) -> Result<(), VolumeError> {
+    check_meta_lengths(name, file)?;
     let mut rest = file;
     let Ok(meta) = FileMetaTable::from_reader(&mut rest) else {
         return Ok(());
@@ -125,19 +163,35 @@ pub(crate) fn check_declared_lengths(
 mod tests {
     use crate::volume::ingest::{read_dicom_series, MAX_SAMPLES};
 
-    #[test]
-    fn a_value_longer_than_the_file_is_refused_before_it_is_read() {
-        // Found by the dicom_series fuzz target: 548 bytes (after its mode byte) whose OB
-        // element declares 2.3 GB, which the reader would have zero-filled.
-        let input = include_bytes!("../../../tests/data/fuzz/dicom_declared_length.bin");
+    /// A fuzz input of the dicom_series target's odd mode: its slice, behind a preamble.
+    fn refusal(input: &[u8]) -> String {
         let mut file = vec![0u8; 128];
         file.extend_from_slice(b"DICM");
         file.extend_from_slice(&input[1..]);
-        let e = read_dicom_series(vec![("IM0001".into(), file)], MAX_SAMPLES).expect_err("refused");
-        let message = e.to_string();
+        read_dicom_series(vec![("IM0001".into(), file)], MAX_SAMPLES)
+            .expect_err("refused")
+            .to_string()
+    }
+
+    #[test]
+    fn a_value_longer_than_the_file_is_refused_before_it_is_read() {
+        // Found by the dicom_series fuzz target: 548 bytes whose OB element declares
+        // 2.3 GB, which the reader would have zero-filled.
+        let message = refusal(include_bytes!(
+            "../../../tests/data/fuzz/dicom_declared_length.bin"
+        ));
         assert!(
             message.contains("IM0001") && message.contains("declares"),
             "{message}"
         );
+    }
+
+    #[test]
+    fn a_meta_value_longer_than_the_file_is_refused_before_it_is_read() {
+        // Found next by the same target: a file meta element declaring 2.9 GB.
+        let message = refusal(include_bytes!(
+            "../../../tests/data/fuzz/dicom_meta_declared_length.bin"
+        ));
+        assert!(message.contains("meta element"), "{message}");
     }
 }
