@@ -16,6 +16,7 @@
 
 mod archive;
 mod dicom;
+mod dicom_lengths;
 mod gzip;
 mod lattice_raw;
 mod metaimage;
@@ -32,6 +33,7 @@ use std::path::Path;
 
 pub use dicom::read_dicom_series;
 pub use lattice_raw::{layout_for, read_lattice_raw};
+pub use metaimage::read_metaimage;
 pub use nii::read_nifti;
 pub use nrrd::{parse_nrrd_header, read_nrrd, NrrdEncoding, NrrdHeader};
 pub use raw::{parse_raw, read_raw, RawSpec};
