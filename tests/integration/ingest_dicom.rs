@@ -12,7 +12,7 @@ use dicom_core::value::PixelFragmentSequence;
 use dicom_core::{DataElement, DicomValue, PrimitiveValue, VR};
 use dicom_dictionary_std::{tags, uids};
 use dicom_object::{FileMetaTableBuilder, InMemDicomObject};
-use latticeray::volume::ingest::{load_path, parse_bytes};
+use latticeray::volume::ingest::{load_path, parse_bytes, read_stream};
 
 const ROWS: usize = 6;
 const COLUMNS: usize = 5;
@@ -127,6 +127,35 @@ fn zip_of(slices: &[Slice], order: &[usize]) -> Vec<u8> {
 
 fn series() -> Vec<Slice> {
     (0..SLICES).map(Slice::axial).collect()
+}
+
+#[test]
+fn a_zip_with_traversal_names_or_a_bomb_is_read_in_memory_and_capped() {
+    let deflated = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Deflated);
+    // Members named out of the spool are read in memory like any other, never written.
+    let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    for (k, slice) in series().iter().enumerate() {
+        zip.start_file(format!("../../escaped/IM{k:04}"), deflated)
+            .unwrap();
+        zip.write_all(&slice.file(k)).unwrap();
+    }
+    let traversal = zip.finish().unwrap().into_inner();
+    let v = parse_bytes(&traversal, None).expect("the series");
+    assert_eq!(v.dims, [COLUMNS, ROWS, SLICES]);
+    assert!(!std::path::Path::new("../../escaped").exists());
+    // 96 MiB of zeros deflate to about 96 KiB; a series of 1,000 samples may hold 64 MiB
+    // of headers and 8 bytes a sample.
+    let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    zip.start_file("bomb.dcm", deflated).unwrap();
+    let zeros = vec![0u8; 1 << 20];
+    for _ in 0..96 {
+        zip.write_all(&zeros).unwrap();
+    }
+    let bomb = zip.finish().unwrap().into_inner();
+    assert!(bomb.len() < 1 << 18, "{}", bomb.len());
+    let e = read_stream(std::io::Cursor::new(bomb), None, 1000, "the upload").unwrap_err();
+    assert!(e.to_string().contains("holds more than"), "{e}");
 }
 
 #[test]
