@@ -106,22 +106,16 @@ def run_vtk(raw, n, size):
     return float(out.strip().splitlines()[-1]), rss, wall
 
 
-def vtk_first_frame(raw, n, size):
-    """VTK's one-shot: window ready, then clock from reading the file to the first image."""
+def vtk_scene_from_file(raw, n, size):
+    """VTK's scene of the samples in `raw` (the set-up of vtk_marschner_lobb.py) and this
+    script's camera: (window, renderer, camera)."""
     import numpy as np
     sys.path.insert(0, HERE)
     import vtk_marschner_lobb as ref
     from vtkmodules.util.numpy_support import numpy_to_vtk
-    from vtkmodules.vtkCommonCore import vtkLogger
     from vtkmodules.vtkCommonDataModel import vtkImageData
     from vtkmodules.vtkRenderingCore import vtkCamera
 
-    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
-    probe = ref.make_window(8)
-    probe.Render()
-    probe.Finalize()
-
-    t0 = time.perf_counter()
     arr = np.fromfile(raw, dtype="<f4")
     img = vtkImageData()
     img.SetDimensions(n, n, n)
@@ -138,6 +132,22 @@ def vtk_first_frame(raw, n, size):
     cam.SetViewUp(0.0, 0.0, 1.0)
     ren.SetActiveCamera(cam)
     ren.ResetCameraClippingRange()
+    return rw, ren, cam
+
+
+def vtk_first_frame(raw, n, size):
+    """VTK's one-shot: window ready, then clock from reading the file to the first image."""
+    sys.path.insert(0, HERE)
+    import vtk_marschner_lobb as ref
+    from vtkmodules.vtkCommonCore import vtkLogger
+
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
+    probe = ref.make_window(8)
+    probe.Render()
+    probe.Finalize()
+
+    t0 = time.perf_counter()
+    rw, _, _ = vtk_scene_from_file(raw, n, size)
     rw.Render()
     wait = getattr(rw, "WaitForCompletion", None)
     if wait:

@@ -29,7 +29,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, HERE)
-from oneshot_vs_vtk import camera, write_volume  # noqa: E402
+from oneshot_vs_vtk import camera, vtk_scene_from_file, write_volume  # noqa: E402
 
 STEP_DEG = 0.5
 
@@ -69,28 +69,10 @@ def vtk_frames(raw, n, size, frames):
 
 def vtk_rerenders(raw, n, size, frames):
     """In its own process: the first frame, then each re-render after a 0.5-degree turn."""
-    import numpy as np
-    import vtk_marschner_lobb as ref
-    from vtkmodules.util.numpy_support import numpy_to_vtk
     from vtkmodules.vtkCommonCore import vtkLogger
-    from vtkmodules.vtkCommonDataModel import vtkImageData
-    from vtkmodules.vtkRenderingCore import vtkCamera
 
     vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
-    img = vtkImageData()
-    img.SetDimensions(n, n, n)
-    img.SetSpacing(1.0, 1.0, 1.0)
-    img.SetOrigin(0.0, 0.0, 0.0)
-    img.GetPointData().SetScalars(numpy_to_vtk(np.fromfile(raw, dtype="<f4"), deep=True))
-    rw, ren, _ = ref.build_scene(img, 1.0, size, auto_adjust=False)
-    eye, target = camera(n)
-    cam = vtkCamera()
-    cam.SetPosition(*eye)
-    cam.SetFocalPoint(*target)
-    cam.SetViewAngle(30.0)
-    cam.SetViewUp(0.0, 0.0, 1.0)
-    ren.SetActiveCamera(cam)
-    ren.ResetCameraClippingRange()
+    rw, ren, cam = vtk_scene_from_file(raw, n, size)
     wait = getattr(rw, "WaitForCompletion", None)
     rw.Render()
     times = []
