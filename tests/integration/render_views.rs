@@ -8,8 +8,8 @@ use std::process::Command;
 use std::sync::{Arc, Mutex};
 
 use latticeray::geometry::Affine;
-use latticeray::job::driver::{run_stages, CacheHook, Loaded, Origin, Stage, StageValue};
-use latticeray::job::{load_volume, run, JobError, JobOutput, Scene, VolumeInput};
+use latticeray::job::driver::{run_stages, CacheHook, Loaded, NoCache, Stage, StageValue};
+use latticeray::job::{load_volume, run, JobError, JobOutput, Scene};
 use latticeray::volume::synthetic::SyntheticSpec;
 use serde_json::{json, Value};
 
@@ -48,50 +48,48 @@ fn render(scene: &Value) -> JobOutput {
     run(&scene, &input, &|_| true).unwrap()
 }
 
-/// Computes every stage, counting how often each is asked for.
-struct CountingHook {
-    input: VolumeInput,
+/// The command line's hook, counting how often each stage is asked for.
+struct CountingHook<'a> {
+    inner: NoCache<'a>,
     asked: RefCell<Vec<Stage>>,
 }
 
-impl CacheHook for CountingHook {
+impl CacheHook for CountingHook<'_> {
     type Error = JobError;
 
     fn synthetic(&self) -> Option<&SyntheticSpec> {
-        self.input.synthetic()
+        self.inner.synthetic()
     }
 
     fn to_scanner(&self) -> Affine {
-        self.input.to_scanner()
+        self.inner.to_scanner()
     }
 
     fn load(&self) -> Result<Loaded, JobError> {
-        Ok(Loaded {
-            input: self.input.clone(),
-            origin: Origin::Given,
-        })
+        self.inner.load()
     }
 
     fn stage<T: StageValue>(
         &self,
         stage: Stage,
-        _key: &str,
+        key: &str,
         compute: impl FnOnce() -> Result<T, JobError>,
     ) -> Result<(Arc<T>, bool), JobError> {
         self.asked.borrow_mut().push(stage);
-        Ok((Arc::new(compute()?), false))
+        self.inner.stage(stage, key, compute)
     }
 
     fn install<R: Send>(&self, work: impl FnOnce() -> R + Send) -> R {
-        work()
+        self.inner.install(work)
     }
 }
 
 #[test]
 fn an_orbit_renders_distinct_frames_from_one_surface() {
     let s = parse(&scene(orbit(12), json!(["color"])));
+    let input = load_volume(&s.volume).unwrap();
     let hook = CountingHook {
-        input: load_volume(&s.volume).unwrap(),
+        inner: NoCache::new(&input),
         asked: RefCell::new(Vec::new()),
     };
     let out = run_stages(&s, &hook, &|_| true).unwrap();
