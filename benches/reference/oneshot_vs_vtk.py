@@ -62,7 +62,8 @@ def write_volume(n, path):
             rho.astype("<f4").tofile(f)
 
 
-def write_scene(n, raw, path, size):
+def write_scene(n, raw, path, size, **extra):
+    """The one-shot scene of the raw file; `extra` adds top-level fields (e.g. an orbit)."""
     eye, target = camera(n)
     scene = {
         "volume": {"file": {"path": raw, "dims": [n, n, n], "dtype": "f32",
@@ -72,6 +73,7 @@ def write_scene(n, raw, path, size):
         "camera": {"eye": eye, "target": target, "up": [0, 0, 1], "fov_deg": 30},
         "image": {"width": size, "height": size},
         "outputs": ["color"],
+        **extra,
     }
     with open(path, "w") as f:
         json.dump(scene, f)

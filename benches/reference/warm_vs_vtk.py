@@ -29,26 +29,14 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, HERE)
-from oneshot_vs_vtk import camera, vtk_scene_from_file, write_volume  # noqa: E402
+from oneshot_vs_vtk import vtk_scene_from_file, write_scene, write_volume  # noqa: E402
 
 STEP_DEG = 0.5
 
 
 def latticeray_frames(binary, raw, n, size, frames, work):
-    eye, target = camera(n)
-    scene = {
-        "volume": {"file": {"path": raw, "dims": [n, n, n], "dtype": "f32",
-                            "endian": "little"}},
-        "lattice": {"kind": "bcc", "density": 1},
-        "iso": 0.5,
-        "camera": {"eye": eye, "target": target, "up": [0, 0, 1], "fov_deg": 30},
-        "orbit": {"frames": frames, "degrees": STEP_DEG * frames},
-        "image": {"width": size, "height": size},
-        "outputs": ["color"],
-    }
     path = os.path.join(work, f"warm{n}_{size}.json")
-    with open(path, "w") as f:
-        json.dump(scene, f)
+    write_scene(n, raw, path, size, orbit={"frames": frames, "degrees": STEP_DEG * frames})
     out = os.path.join(work, f"warm{n}_{size}")
     p = subprocess.run([binary, "render", path, "--out", out], capture_output=True, text=True)
     if p.returncode != 0:
