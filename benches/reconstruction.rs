@@ -61,6 +61,7 @@ fn bench_reconstruction(c: &mut Criterion) {
     }
     let mut group = c.benchmark_group("reconstruction/solve");
     group.sample_size(10);
+    let mut splines = Vec::new();
     for filter in BoxFilter::ALL {
         let v = if filter.lattice() == LatticeKind::Bcc {
             &bcc
@@ -76,16 +77,11 @@ fn bench_reconstruction(c: &mut Criterion) {
         group.bench_function(format!("{filter:?}"), |b| {
             b.iter(|| BoxSpline::interpolate(v, filter, SolveOptions::default()).unwrap())
         });
+        splines.push((filter, s));
     }
     group.finish();
-    for filter in BoxFilter::ALL {
-        let v = if filter.lattice() == LatticeKind::Bcc {
-            &bcc
-        } else {
-            &fcc
-        };
-        let s = BoxSpline::interpolate(v, filter, SolveOptions::default()).unwrap();
-        evaluations(c, &format!("{filter:?}"), &s);
+    for (filter, s) in &splines {
+        evaluations(c, &format!("{filter:?}"), s);
     }
 }
 
