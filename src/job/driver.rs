@@ -15,11 +15,16 @@ use crate::geometry::Affine;
 use crate::render::Frame;
 use crate::surface::Surface;
 use crate::volume::bspline::BSpline;
+use crate::volume::placement::Placement;
 use crate::volume::synthetic::SyntheticSpec;
+use crate::volume::threshold::ThresholdCounts;
 use crate::volume::{Cancel, LatticeVolume};
 
 use super::input::VolumeInput;
-use super::pipeline::{build_surface, lattice_volume, render_prepared, Prepared};
+use super::pipeline::{
+    build_surface, build_surface_on_sides, lattice_volume, needs_sides_only, render_prepared,
+    spline_on_lattice, Prepared, SKIP_SIDES_ONLY,
+};
 use super::scene::{estimator_name, Scene};
 use super::stats::{JobStats, Timings};
 use super::JobError;
@@ -58,17 +63,48 @@ impl Stage {
     }
 }
 
-/// The resample stage's value: the lattice volume, why resampling was skipped, and the
-/// cubic input's spline when resampling computed it (the surface reads it too).
+/// The resample stage's value: the samples on the lattice, or what the surface stage
+/// needs to evaluate the ones it reads, and why resampling was skipped.
 pub struct LatticeStage {
-    pub volume: LatticeVolume,
+    pub samples: LatticeSamples,
     pub skipped: Option<String>,
-    pub spline: Option<Arc<BSpline>>,
 }
 
-/// The surface stage's value.
+/// The lattice samples as the resample stage leaves them.
+pub enum LatticeSamples {
+    /// Every sample, with the cubic input's spline when resampling computed it (the
+    /// surface reads it too).
+    Resampled {
+        volume: LatticeVolume,
+        spline: Option<Arc<BSpline>>,
+    },
+    /// None yet: the lattice and the cubic input's spline, from which the surface stage
+    /// thresholds the samples where the surface can be (`needs_sides_only` scenes).
+    Deferred {
+        placement: Placement,
+        spline: Arc<BSpline>,
+    },
+}
+
+impl LatticeSamples {
+    /// Points of the lattice in the volume's box.
+    pub fn len(&self) -> usize {
+        match self {
+            LatticeSamples::Resampled { volume, .. } => volume.grid.layout().len(),
+            LatticeSamples::Deferred { placement, .. } => placement.layout.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// The surface stage's value, with the counts of the thresholding when the lattice
+/// samples were thresholded there.
 pub struct SurfaceStage {
     pub surface: Surface,
+    pub sides: Option<ThresholdCounts>,
 }
 
 /// A stage's value as a cache keeps it, with the bytes it holds.
@@ -78,8 +114,12 @@ pub trait StageValue: Send + Sync + 'static {
 
 impl StageValue for LatticeStage {
     fn bytes(&self) -> usize {
-        self.volume.grid.layout().len() * std::mem::size_of::<f32>()
-            + self.spline.as_ref().map_or(0, |s| s.bytes())
+        match &self.samples {
+            LatticeSamples::Resampled { volume, spline } => {
+                volume.grid.bytes() + spline.as_ref().map_or(0, |s| s.bytes())
+            }
+            LatticeSamples::Deferred { spline, .. } => spline.bytes(),
+        }
     }
 }
 
@@ -263,15 +303,33 @@ pub fn run_stages<C: CacheHook>(
     let mut cached = Vec::new();
 
     let lattice_key = format!("{}:{:?}", scene.lattice.kind, scene.lattice.density);
+    let sides_only = needs_sides_only(scene);
+    // A stage value without samples is another value than one with them.
+    let resample_key = format!("{lattice_key}:{}", if sides_only { "sides" } else { "all" });
     let (lattice, resample_ms) =
-        input.stage(Stage::Resample, &lattice_key, &mut cached, |input| {
+        input.stage(Stage::Resample, &resample_key, &mut cached, |input| {
             let keep_going = || progress(0.0);
             let cancel = Cancel::new(&keep_going);
+            if let (true, VolumeInput::Cubic(v)) = (sides_only, input) {
+                if let Some((placement, spline)) =
+                    hook.install(|| spline_on_lattice(v, scene, cancel))?
+                {
+                    return Ok(LatticeStage {
+                        samples: LatticeSamples::Deferred {
+                            placement,
+                            spline: Arc::new(spline),
+                        },
+                        skipped: Some(SKIP_SIDES_ONLY.into()),
+                    });
+                }
+            }
             let on = hook.install(|| lattice_volume(input, scene, cancel))?;
             Ok(LatticeStage {
-                volume: on.volume,
+                samples: LatticeSamples::Resampled {
+                    volume: on.volume,
+                    spline: on.spline,
+                },
                 skipped: on.skipped,
-                spline: on.spline,
             })
         })?;
     timings.resample = resample_ms;
@@ -287,10 +345,16 @@ pub fn run_stages<C: CacheHook>(
         input.stage(Stage::Surface, &surface_key, &mut cached, |input| {
             let keep_going = || progress(0.2);
             let cancel = Cancel::new(&keep_going);
-            let spline = lattice.spline.as_ref();
-            let surface =
-                hook.install(|| build_surface(input, &lattice.volume, spline, scene, cancel))?;
-            Ok(SurfaceStage { surface })
+            let (surface, sides) = hook.install(|| match &lattice.samples {
+                LatticeSamples::Resampled { volume, spline } => {
+                    build_surface(input, volume, spline.as_ref(), scene, cancel).map(|s| (s, None))
+                }
+                LatticeSamples::Deferred { placement, spline } => {
+                    build_surface_on_sides(input, placement, spline, scene, cancel)
+                        .map(|(s, counts)| (s, Some(counts)))
+                }
+            })?;
+            Ok(SurfaceStage { surface, sides })
         })?;
     timings.surface = surface_ms;
     check(0.4)?;
@@ -303,6 +367,19 @@ pub fn run_stages<C: CacheHook>(
     if let Some(reason) = &lattice.skipped {
         skipped.insert(Stage::Resample.name().into(), reason.clone());
     }
+    if let Some(c) = &surface.sides {
+        skipped.insert(
+            "samples".into(),
+            format!(
+                "{} of {} lattice samples evaluated: those in the {} of {} blocks of the \
+                 spline whose range straddles iso; the others lie wholly on one side",
+                c.evaluated,
+                lattice.samples.len(),
+                c.straddling,
+                c.blocks
+            ),
+        );
+    }
     for stage in &cached {
         skipped.insert(stage.clone(), "taken from the cache".into());
     }
@@ -310,7 +387,7 @@ pub fn run_stages<C: CacheHook>(
         synthetic,
         to_scanner: hook.to_scanner(),
         iso,
-        samples: lattice.volume.grid.layout().len(),
+        samples: lattice.samples.len(),
         surface: &surface.surface,
         timings,
         skipped,

@@ -14,10 +14,12 @@ use crate::surface::{
     Estimator, EstimatorSource, MomentOperator, Reconstruction, Surface, SurfaceParams,
 };
 use crate::volume::bspline::BSpline;
+use crate::volume::placement::Placement;
 use crate::volume::reconstruction::{BoxSpline, LatticeSpline, SolveOptions};
-use crate::volume::resample::resample_with;
+use crate::volume::resample::{coincides_with_input, resample_with, resampling_placement};
 use crate::volume::synthetic::{sample_on_lattice, SyntheticSpec};
-use crate::volume::{AnalyticScalarField, Cancel, LatticeVolume, ScalarField};
+use crate::volume::threshold::{threshold_on_lattice, ThresholdCounts};
+use crate::volume::{AnalyticScalarField, Cancel, CubicVolume, LatticeVolume, ScalarField};
 
 use super::driver::{JobOutput, Progress};
 use super::input::VolumeInput;
@@ -81,6 +83,56 @@ pub fn lattice_volume(
             }
         }
     }
+}
+
+/// Whether the scene's surface reads nothing of a cubic input's lattice samples but their
+/// sides of iso: the gradient estimator marches the input's own spline, and the samples
+/// only say which cells hold the surface (an offset surface estimates every band cell).
+pub fn needs_sides_only(scene: &Scene) -> bool {
+    scene.surface.estimator == Estimator::Gradient && scene.surface.offset == 0.0
+}
+
+/// A cubic input's interpolating spline and the scene's lattice over it, its samples left
+/// for the surface stage to threshold where the surface can be; None when the lattice is
+/// the input grid itself (the samples are copied, nothing to save).
+pub fn spline_on_lattice(
+    volume: &CubicVolume,
+    scene: &Scene,
+    cancel: Cancel<'_>,
+) -> Result<Option<(Placement, BSpline)>, JobError> {
+    let (kind, density) = (scene.lattice.kind, scene.lattice.density);
+    if coincides_with_input(kind, density, volume.spacing) {
+        return Ok(None);
+    }
+    let placement = resampling_placement(volume, kind, density)?;
+    let spline = BSpline::interpolate_with(volume, cancel)?;
+    Ok(Some((placement, spline)))
+}
+
+/// Why the resample stage of `spline_on_lattice` evaluated nothing.
+pub const SKIP_SIDES_ONLY: &str = "the surface reads only the samples' sides of iso: they are \
+    evaluated at the surface stage, in the blocks of the spline whose range straddles iso";
+
+/// The surface of a cubic input on `placement` from its `spline`, the lattice samples
+/// thresholded block by block (`needs_sides_only` scenes), with the thresholding's counts.
+pub fn build_surface_on_sides(
+    input: &VolumeInput,
+    placement: &Placement,
+    spline: &Arc<BSpline>,
+    scene: &Scene,
+    cancel: Cancel<'_>,
+) -> Result<(Surface, ThresholdCounts), JobError> {
+    let iso = scene.iso_on(input.synthetic());
+    let sides = threshold_on_lattice(spline, placement, iso, cancel)?;
+    let params = SurfaceParams {
+        iso,
+        offset: 0.0,
+        world_max: input.world_max(),
+    };
+    let a = placement.lattice.spacing();
+    let r = Reconstruction::new(spline.clone(), iso, params.world_max, a);
+    let surface = Surface::build_on_sides(placement.lattice, sides.flags, r, &params)?;
+    Ok((surface, sides.counts))
 }
 
 /// How far the lattice spline's coefficients are solved for a render: the solve's slow

@@ -85,7 +85,7 @@ impl Surface {
         params: &SurfaceParams,
         cancel: Cancel<'_>,
     ) -> Result<Self, SurfaceError> {
-        check_params(volume, params)?;
+        check_params(volume.grid.layout(), params)?;
         let lattice = volume.lattice;
         let classification = classify(volume, params);
         let estimator = CellEstimator {
@@ -197,13 +197,45 @@ impl Surface {
             offset: 0.0,
             ..*params
         };
-        check_params(volume, &params)?;
+        check_params(volume.grid.layout(), &params)?;
         let classification = classify(volume, &params);
         cancel.check()?;
-        let band =
-            SurfaceBand::without_coefficients(volume.lattice.kind, &band_keys(&classification));
-        let surface = Self::without_coefficients(volume.lattice, &classification, band);
-        Ok(surface.with_reconstruction(reconstruction))
+        Ok(Self::on_classification(
+            volume.lattice,
+            classification,
+            reconstruction,
+        ))
+    }
+
+    /// `build_on_reconstruction` from the samples' sides of iso (1 where the value is ≥
+    /// iso) rather than their values: a cubic input thresholded block by block.
+    pub fn build_on_sides(
+        lattice: Lattice,
+        sides: LatticeGrid<u8>,
+        reconstruction: Reconstruction,
+        params: &SurfaceParams,
+    ) -> Result<Self, SurfaceError> {
+        check_params(sides.layout(), params)?;
+        let classification = if params.world_max.iter().any(|&w| w <= 0.0) {
+            empty_classification(sides.layout())
+        } else {
+            Classification::from_flags(sides)
+        };
+        Ok(Self::on_classification(
+            lattice,
+            classification,
+            reconstruction,
+        ))
+    }
+
+    fn on_classification(
+        lattice: Lattice,
+        classification: Classification,
+        reconstruction: Reconstruction,
+    ) -> Self {
+        let band = SurfaceBand::without_coefficients(lattice.kind, &band_keys(&classification));
+        Self::without_coefficients(lattice, &classification, band)
+            .with_reconstruction(reconstruction)
     }
 
     /// The coefficients' fit, the coefficients estimated now when they were left for
@@ -336,14 +368,13 @@ impl Surface {
 }
 
 /// Refuses a non-finite iso or offset, and a volume whose band cells cannot be packed.
-fn check_params(volume: &LatticeVolume, params: &SurfaceParams) -> Result<(), SurfaceError> {
+fn check_params(layout: &LatticeLayout, params: &SurfaceParams) -> Result<(), SurfaceError> {
     if !params.iso.is_finite() {
         return Err(SurfaceError::BadIso(params.iso));
     }
     if !params.offset.is_finite() {
         return Err(SurfaceError::BadOffset(params.offset));
     }
-    let layout = volume.grid.layout();
     for corner in [layout.lo(), layout.hi()] {
         if !packable(corner.map(|c| c + 2)) || !packable(corner.map(|c| c - 2)) {
             return Err(SurfaceError::TooLarge(corner));
@@ -357,15 +388,15 @@ fn classify(volume: &LatticeVolume, params: &SurfaceParams) -> Classification {
     if params.world_max.iter().any(|&w| w <= 0.0) {
         // A box of zero extent along an axis (a 1×n×m volume) holds no object: the
         // object is closed by the box (CONTRACT.md), so it has no volume to show.
-        return Classification::from_grid(
-            LatticeGrid::from_vec(
-                volume.grid.layout().clone(),
-                vec![false; volume.grid.layout().len()],
-            )
-            .expect("one flag per sample"),
-        );
+        return empty_classification(volume.grid.layout());
     }
     Classification::from_values(&volume.grid, params.iso)
+}
+
+fn empty_classification(layout: &LatticeLayout) -> Classification {
+    Classification::from_flags(
+        LatticeGrid::from_vec(layout.clone(), vec![0; layout.len()]).expect("one flag per sample"),
+    )
 }
 
 /// Signed distance (world, positive inside) of the object clipped to the world box at x:

@@ -25,6 +25,11 @@ impl Classification {
         Classification { grid }
     }
 
+    /// A classification from each sample's flags (`OBJECT` where the value is ≥ iso).
+    pub fn from_flags(grid: LatticeGrid<u8>) -> Self {
+        Classification { grid }
+    }
+
     /// A classification from object flags.
     pub fn from_grid(grid: LatticeGrid<bool>) -> Self {
         let layout = grid.layout().clone();

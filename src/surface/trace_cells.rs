@@ -9,6 +9,8 @@
 //! on a large band: the step's own load already brings it. Memory: four bytes per sample,
 //! over the box widened to hold the band cells just outside the volume.
 
+use rayon::prelude::*;
+
 use crate::lattice::{LatticeKind, LatticeLayout};
 
 use super::band::SurfaceBand;
@@ -76,28 +78,47 @@ impl TraceCells {
             shifts,
             dims,
             strides,
-            cells: vec![TraceCell::EMPTY; (dims[0] * dims[1] * dims[2]) as usize],
+            cells: Vec::new(),
         };
         // Coset rows along x: a coset's points are a stride apart in x, so 2 (BCC, FCC) or
-        // 1 (CC) apart in storage.
+        // 1 (CC) apart in storage. Each coset z-slice fills rows of one storage plane, so
+        // the planes fill in parallel.
         let data = classification.flags();
+        let plane = grid.strides[1];
+        let mut slices_of_plane = vec![Vec::new(); dims[2] as usize];
         for coset in layout.cosets() {
-            let [nx, ny, nz] = coset.dims;
-            for k in 0..nz {
-                for j in 0..ny {
-                    let from = coset.base + (k * ny + j) * nx;
-                    let first = [
-                        coset.first[0],
-                        coset.first[1] + s * j as i64,
-                        coset.first[2] + s * k as i64,
-                    ];
-                    let to = grid.index(first).expect("a sample lies in the widened box");
-                    for (i, &f) in data[from..from + nx].iter().enumerate() {
-                        grid.cells[to + i * s as usize] = TraceCell((f & OBJECT) as u32);
-                    }
-                }
+            for k in 0..coset.dims[2] {
+                let z = coset.first[2] + s * k as i64;
+                slices_of_plane[((z - lo[2]) >> shifts[2]) as usize].push((coset, k));
             }
         }
+        let placed = &grid;
+        let mut cells = vec![TraceCell::EMPTY; (dims[0] * dims[1] * dims[2]) as usize];
+        cells
+            .par_chunks_mut(plane)
+            .zip(&slices_of_plane)
+            .enumerate()
+            .for_each(|(r2, (out, slices))| {
+                for &(coset, k) in slices {
+                    let [nx, ny, _] = coset.dims;
+                    for j in 0..ny {
+                        let from = coset.base + (k * ny + j) * nx;
+                        let first = [
+                            coset.first[0],
+                            coset.first[1] + s * j as i64,
+                            coset.first[2] + s * k as i64,
+                        ];
+                        let to = placed
+                            .index(first)
+                            .expect("a sample lies in the widened box")
+                            - r2 * plane;
+                        for (i, &f) in data[from..from + nx].iter().enumerate() {
+                            out[to + i * s as usize] = TraceCell((f & OBJECT) as u32);
+                        }
+                    }
+                }
+            });
+        grid.cells = cells;
         // A band cell holds at least 60 bytes elsewhere (key, models, bricks): 2³¹ of
         // them cannot be in memory.
         assert!(band.len() < (1 << 31) - 1, "{} band cells", band.len());

@@ -12,6 +12,7 @@ pub mod placement;
 pub mod reconstruction;
 pub mod resample;
 pub mod synthetic;
+pub mod threshold;
 
 #[cfg(test)]
 pub(crate) use cancel::test_support;

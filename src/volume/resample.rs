@@ -9,7 +9,7 @@
 use crate::lattice::{Lattice, LatticeGrid, LatticeKind, LatticeLayout};
 
 use super::bspline::{check_volume, evaluate_product_grid, BSpline, ProductGrid};
-use super::placement::{cube_side, place};
+use super::placement::{cube_side, place, Placement};
 use super::{Cancel, CubicVolume, LatticeVolume, VolumeError};
 
 /// The most samples a resampling may produce (4 GiB of f32 values).
@@ -101,16 +101,7 @@ pub fn resample_with(
     if coincides_with_input(kind, density, volume.spacing) {
         return resample_coincident(volume, with_gradient, cancel);
     }
-    let a = cube_side(kind, density, volume.spacing)?;
-    let world_max = volume.world_max();
-    check_sample_count(kind, a, world_max)?;
-    let placement = place(kind, a, world_max)?;
-    if placement.layout.len() > MAX_RESAMPLED_SAMPLES {
-        return Err(VolumeError::TooManySamples {
-            requested: placement.layout.len() as f64,
-            max: MAX_RESAMPLED_SAMPLES,
-        });
-    }
+    let placement = resampling_placement(volume, kind, density)?;
     let spline = BSpline::interpolate(volume)?;
     let out = evaluate_on_layout(
         &spline,
@@ -131,6 +122,26 @@ pub fn resample_with(
         spline: Some(spline),
         peak_bytes,
     })
+}
+
+/// The lattice of `kind` at `density` over the world box of `volume`, refused before
+/// anything is allocated when it would hold more than `MAX_RESAMPLED_SAMPLES` points.
+pub fn resampling_placement(
+    volume: &CubicVolume,
+    kind: LatticeKind,
+    density: f64,
+) -> Result<Placement, VolumeError> {
+    let a = cube_side(kind, density, volume.spacing)?;
+    let world_max = volume.world_max();
+    check_sample_count(kind, a, world_max)?;
+    let placement = place(kind, a, world_max)?;
+    if placement.layout.len() > MAX_RESAMPLED_SAMPLES {
+        return Err(VolumeError::TooManySamples {
+            requested: placement.layout.len() as f64,
+            max: MAX_RESAMPLED_SAMPLES,
+        });
+    }
+    Ok(placement)
 }
 
 /// The coincident case: values copied; a gradient, if asked for, from the spline on the

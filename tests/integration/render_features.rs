@@ -126,8 +126,8 @@ fn stats_say_what_was_skipped() {
     }
 }
 
-/// A raw u8 sphere file, rendered from disk: resampled with the B-spline onto BCC, or
-/// taken as it is on CC at density 1.
+/// A raw u8 sphere file, rendered from disk: resampled with the B-spline onto BCC (where
+/// the surface can be), or taken as it is on CC at density 1.
 #[test]
 fn raw_files_are_resampled_or_used_as_they_are() {
     let dir = std::env::temp_dir().join(format!("latticeray-raw-{}", std::process::id()));
@@ -154,9 +154,16 @@ fn raw_files_are_resampled_or_used_as_they_are() {
             "image": {"width": 64, "height": 64},
             "outputs": ["color", "depth"]
         }));
+        // Resampled, the samples are evaluated only where the surface can be.
+        let resample = &out.stats.skipped["resample"];
         assert_eq!(
-            out.stats.skipped.contains_key("resample"),
-            !resampled,
+            resample.contains("sides of iso"),
+            resampled,
+            "{kind}: {resample}"
+        );
+        assert_eq!(
+            out.stats.skipped.contains_key("samples"),
+            resampled,
             "{kind}"
         );
         assert!(out.stats.errors.is_none());

@@ -1,11 +1,14 @@
 //! Coefficients on first use: a surface whose band coefficients are left for the first
 //! reader (the job's path with the gradient estimator) renders the same frame as one
 //! whose coefficients were estimated at the build, and gives the same coefficients when
-//! something reads them.
+//! something reads them. Samples where the surface can be: a cubic input thresholded
+//! block by block renders the frame of the same input resampled whole.
 
 use std::sync::Arc;
 
-use latticeray::job::pipeline::{build_surface, lattice_volume, render_options};
+use latticeray::job::pipeline::{
+    build_surface, build_surface_on_sides, lattice_volume, render_options, spline_on_lattice,
+};
 use latticeray::job::{load_volume, Scene, VolumeInput};
 use latticeray::render::raycast::render;
 use latticeray::render::{Camera, Lights};
@@ -104,6 +107,57 @@ fn coefficients_left_for_first_use_render_the_same_frame() {
     let file = load_volume(&scene.volume).unwrap();
     let out = latticeray::job::run(&scene, &file, &|_| true).unwrap();
     assert!(out.stats.skipped["coefficients"].contains("reconstruction"));
+    assert!(out.stats.skipped["samples"].contains("straddles iso"));
     assert!(out.stats.hits > 500, "{}", out.stats.hits);
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_thresholded_input_renders_the_frame_of_the_whole_resampling() {
+    let cubic = Arc::new(rippled_blob());
+    for (kind, density) in [("bcc", 1.0), ("fcc", 2.0), ("cc", 1.5)] {
+        let scene = Scene::from_json(
+            &json!({
+                "volume": {"synthetic": {"kind": "sphere", "size": [40, 40, 40]}},
+                "lattice": {"kind": kind, "density": density},
+                "iso": 0.5,
+                "camera": {"eye": [90, -60, 70], "target": [19.5, 19.5, 19.5], "fov_deg": 30},
+                "image": {"width": 96, "height": 96},
+                "outputs": ["color", "depth", "normal"]
+            })
+            .to_string(),
+        )
+        .unwrap();
+        let input = VolumeInput::Cubic(cubic.clone());
+        let on = lattice_volume(&input, &scene, Cancel::NEVER).unwrap();
+        let whole = build_surface(
+            &input,
+            &on.volume,
+            on.spline.as_ref(),
+            &scene,
+            Cancel::NEVER,
+        )
+        .unwrap();
+        let (placement, spline) = spline_on_lattice(&cubic, &scene, Cancel::NEVER)
+            .unwrap()
+            .expect("not the input grid");
+        let (sparse, counts) =
+            build_surface_on_sides(&input, &placement, &Arc::new(spline), &scene, Cancel::NEVER)
+                .unwrap();
+        // Small as it is, a third of its blocks lie wholly on one side.
+        assert!(
+            4 * counts.evaluated < 3 * placement.layout.len(),
+            "{kind}: {counts:?}"
+        );
+        assert_eq!(sparse.band().keys(), whole.band().keys(), "{kind}");
+
+        let camera = Camera::new(&scene.views()[0], 96, 96).unwrap();
+        let lights = Lights::new(&scene.lights).unwrap();
+        let opts = render_options(&scene, &lights, true, true);
+        let (a, a_stats) = render(&sparse, &camera, &opts, &|_| true).unwrap();
+        let (b, b_stats) = render(&whole, &camera, &opts, &|_| true).unwrap();
+        assert!(a_stats.hits > 1000, "{kind}: {} hits", a_stats.hits);
+        assert_eq!(a_stats.hits, b_stats.hits, "{kind}");
+        assert!(a == b, "{kind}: the frames differ");
+    }
 }

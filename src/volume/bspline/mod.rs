@@ -11,10 +11,12 @@
 //! out there) — which is also the mirrored spline's derivative on the face, so value and
 //! gradient stay continuous across the faces.
 
+mod blocks;
 mod kernel;
 mod prefilter;
 mod separable;
 
+pub use blocks::{evaluate_product_box, BlockRanges, BlockSide, BoxScratch, BLOCK_CELLS};
 pub use kernel::{derivative_weights, locate, mirror, weights, Tap};
 pub use prefilter::POLE;
 pub use separable::{evaluate_product_grid, ProductGrid};

@@ -35,6 +35,11 @@ impl ProductGrid {
         [0, 1, 2].map(|a| self.taps[a].len())
     }
 
+    /// The taps of axis `a`, one per output coordinate.
+    pub fn taps(&self, a: usize) -> &[Tap] {
+        &self.taps[a]
+    }
+
     /// Number of output points.
     pub fn len(&self) -> usize {
         self.dims().iter().product()

@@ -1,0 +1,266 @@
+//! The spline block by block: a bound on its values over blocks of cells (the convex hull
+//! property: β³ weights are non-negative and sum to one, so the spline over a cell lies
+//! between the least and the greatest of the 4×4×4 coefficients it reads), and its values
+//! on the part of a product grid inside one block, summed exactly as
+//! `evaluate_product_grid` sums them, so a sparse evaluation gives the dense one's bits.
+
+use std::ops::Range;
+
+use rayon::prelude::*;
+
+use super::separable::ProductGrid;
+use super::{BSpline, Tap};
+
+/// Cells per block side.
+pub const BLOCK_CELLS: usize = 8;
+
+/// The least and greatest coefficient that each block of `BLOCK_CELLS`³ cells reads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlockRanges {
+    blocks: [usize; 3],
+    /// (min, max) per block, x fastest.
+    ranges: Vec<(f32, f32)>,
+}
+
+/// Where the spline over a block lies against an iso-value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BlockSide {
+    /// Every value is ≥ iso.
+    Above,
+    /// Every value is < iso.
+    Below,
+    /// Values on both sides are possible: the block has to be evaluated.
+    Straddles,
+}
+
+/// Blocks along a line of n coefficients: its cells are 0 ..= max(n − 2, 0).
+fn block_count(n: usize) -> usize {
+    n.max(2).saturating_sub(2) / BLOCK_CELLS + 1
+}
+
+/// The coefficients block b of a line of n reads: cells 8b .. 8b + 7 read coefficients
+/// 8b − 1 ..= 8b + 9, whose mirrored indices lie in the same range clamped to the line.
+fn window(b: usize, n: usize) -> Range<usize> {
+    let lo = (b * BLOCK_CELLS).saturating_sub(1);
+    let hi = (b * BLOCK_CELLS + BLOCK_CELLS + 1).min(n - 1);
+    lo..hi + 1
+}
+
+fn widen(acc: (f32, f32), v: (f32, f32)) -> (f32, f32) {
+    (acc.0.min(v.0), acc.1.max(v.1))
+}
+
+/// The least and greatest of `values` (finite: the spline's samples are checked), in
+/// compares that vectorise.
+fn span(values: &[f32]) -> (f32, f32) {
+    let (mut lo, mut hi) = EMPTY;
+    for &v in values {
+        lo = if v < lo { v } else { lo };
+        hi = if v > hi { v } else { hi };
+    }
+    (lo, hi)
+}
+
+const EMPTY: (f32, f32) = (f32::INFINITY, f32::NEG_INFINITY);
+
+impl BlockRanges {
+    /// The ranges of every block of `spline`: one pass over the coefficients (x then y per
+    /// z-slice, in parallel over slices), then z over the slices' block ranges.
+    pub fn of(spline: &BSpline) -> BlockRanges {
+        let [nx, ny, nz] = spline.dims();
+        let blocks = [nx, ny, nz].map(block_count);
+        let [bx, by, bz] = blocks;
+        let c = spline.coefficients();
+        let slices: Vec<Vec<(f32, f32)>> = c
+            .par_chunks(nx * ny)
+            .map(|slice| {
+                let mut rows = Vec::with_capacity(ny * bx);
+                for row in slice.chunks_exact(nx) {
+                    rows.extend((0..bx).map(|b| span(&row[window(b, nx)])));
+                }
+                let mut out = vec![EMPTY; by * bx];
+                for b in 0..by {
+                    for y in window(b, ny) {
+                        for x in 0..bx {
+                            out[b * bx + x] = widen(out[b * bx + x], rows[y * bx + x]);
+                        }
+                    }
+                }
+                out
+            })
+            .collect();
+        let mut ranges = vec![EMPTY; bx * by * bz];
+        for b in 0..bz {
+            let plane = &mut ranges[b * bx * by..(b + 1) * bx * by];
+            for slice in &slices[window(b, nz)] {
+                for (r, &v) in plane.iter_mut().zip(slice) {
+                    *r = widen(*r, v);
+                }
+            }
+        }
+        BlockRanges { blocks, ranges }
+    }
+
+    /// Blocks per axis.
+    pub fn blocks(&self) -> [usize; 3] {
+        self.blocks
+    }
+
+    /// The block along axis `a` of a tap's cell.
+    pub fn block_of(&self, a: usize, tap: &Tap) -> usize {
+        (tap.cell / BLOCK_CELLS).min(self.blocks[a] - 1)
+    }
+
+    /// The (min, max) of block b.
+    pub fn range(&self, b: [usize; 3]) -> (f32, f32) {
+        self.ranges[(b[2] * self.blocks[1] + b[1]) * self.blocks[0] + b[0]]
+    }
+
+    /// Where block b lies against `iso`. The bound is widened by 1e-4 of the block's
+    /// magnitude, far more than the rounding of the f32 sums that evaluate the spline, so
+    /// a block called one-sided never holds a value evaluated on the other side.
+    pub fn side(&self, b: [usize; 3], iso: f64) -> BlockSide {
+        let (lo, hi) = self.range(b);
+        let margin = 1e-4 * f64::from(lo.abs().max(hi.abs()));
+        if f64::from(lo) - margin >= iso {
+            BlockSide::Above
+        } else if f64::from(hi) + margin < iso {
+            BlockSide::Below
+        } else {
+            BlockSide::Straddles
+        }
+    }
+}
+
+/// Reusable buffers of `evaluate_product_box`.
+#[derive(Debug, Default)]
+pub struct BoxScratch {
+    x: Vec<f32>,
+    y: Vec<f32>,
+}
+
+/// The smallest and largest coefficient index the taps read.
+fn index_span(taps: &[Tap]) -> Range<usize> {
+    let lo = taps.iter().flat_map(|t| t.index).min().unwrap_or(0);
+    let hi = taps.iter().flat_map(|t| t.index).max().unwrap_or(0);
+    lo..hi + 1
+}
+
+/// The values of `spline` at the points of `grid` whose indices lie in `range` (x
+/// fastest, into `out`): the X, Y and Z passes of `evaluate_product_grid` restricted to
+/// the coefficients these points read, with the same products summed in the same order.
+pub fn evaluate_product_box(
+    spline: &BSpline,
+    grid: &ProductGrid,
+    range: [Range<usize>; 3],
+    out: &mut Vec<f32>,
+    s: &mut BoxScratch,
+) {
+    let [nx, ny, _] = spline.dims();
+    let c = spline.coefficients();
+    let [tx, ty, tz] = [0, 1, 2].map(|a| &grid.taps(a)[range[a].clone()]);
+    let (ys, zs) = (index_span(ty), index_span(tz));
+    let (mx, my) = (tx.len(), ty.len());
+    // X pass over the rows the box reads: xv[(z, y), i].
+    s.x.clear();
+    for z in zs.clone() {
+        for y in ys.clone() {
+            let row = &c[(z * ny + y) * nx..(z * ny + y + 1) * nx];
+            s.x.extend(tx.iter().map(|t| {
+                let v = t.index.map(|i| row[i]);
+                t.w[0] * v[0] + t.w[1] * v[1] + t.w[2] * v[2] + t.w[3] * v[3]
+            }));
+        }
+    }
+    // Y pass per slice: yv[z, j, i].
+    let row_len = ys.len() * mx;
+    s.y.clear();
+    for zi in 0..zs.len() {
+        let slice = &s.x[zi * row_len..(zi + 1) * row_len];
+        for t in ty {
+            let r = t
+                .index
+                .map(|i| &slice[(i - ys.start) * mx..(i - ys.start + 1) * mx]);
+            s.y.extend((0..mx).map(|i| {
+                t.w[0] * r[0][i] + t.w[1] * r[1][i] + t.w[2] * r[2][i] + t.w[3] * r[3][i]
+            }));
+        }
+    }
+    // Z pass: out[k, j, i].
+    let slab = my * mx;
+    out.clear();
+    for t in tz {
+        let r = t
+            .index
+            .map(|i| &s.y[(i - zs.start) * slab..(i - zs.start + 1) * slab]);
+        out.extend(
+            (0..slab)
+                .map(|i| t.w[0] * r[0][i] + t.w[1] * r[1][i] + t.w[2] * r[2][i] + t.w[3] * r[3][i]),
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::evaluate_product_grid;
+    use super::*;
+    use crate::volume::{Cancel, CubicVolume};
+
+    fn spline(dims: [usize; 3]) -> BSpline {
+        let data = (0..dims.iter().product::<usize>())
+            .map(|i| ((i * 7919) % 113) as f32 / 113.0 - 0.3)
+            .collect();
+        BSpline::interpolate(&CubicVolume::new(dims, [1.0, 0.8, 1.3], data)).unwrap()
+    }
+
+    #[test]
+    fn every_value_lies_in_its_blocks_range() {
+        let s = spline([21, 18, 10]);
+        let ranges = BlockRanges::of(&s);
+        assert_eq!(ranges.blocks(), [3, 3, 2]);
+        let grid = ProductGrid::new(&s, [0.05, 0.0, 0.1], [0.37, 0.41, 0.5], [54, 34, 23]);
+        let mut values = vec![0.0; grid.len()];
+        evaluate_product_grid(&s, &grid, &mut values, None, Cancel::NEVER).unwrap();
+        let [mx, my, _] = grid.dims();
+        for (n, v) in values.iter().enumerate() {
+            let ijk = [n % mx, (n / mx) % my, n / (mx * my)];
+            let b = [0, 1, 2].map(|a| ranges.block_of(a, &grid.taps(a)[ijk[a]]));
+            let (lo, hi) = ranges.range(b);
+            let slack = 1e-6 * lo.abs().max(hi.abs());
+            assert!(
+                lo - slack <= *v && *v <= hi + slack,
+                "{v} outside [{lo}, {hi}] at {ijk:?}"
+            );
+            assert_eq!(ranges.side(b, f64::from(*v)), BlockSide::Straddles);
+        }
+        assert_eq!(ranges.side([0; 3], 5.0), BlockSide::Below);
+        assert_eq!(ranges.side([0; 3], -5.0), BlockSide::Above);
+    }
+
+    #[test]
+    fn a_box_gives_the_bits_of_the_whole_grid() {
+        let s = spline([17, 12, 9]);
+        let grid = ProductGrid::new(&s, [0.0, 0.2, 0.0], [0.5, 0.45, 0.7], [33, 25, 16]);
+        let mut whole = vec![0.0; grid.len()];
+        evaluate_product_grid(&s, &grid, &mut whole, None, Cancel::NEVER).unwrap();
+        let [mx, my, _] = grid.dims();
+        let (mut out, mut scratch) = (Vec::new(), BoxScratch::default());
+        for range in [
+            [0..33, 0..25, 0..16],
+            [3..9, 20..25, 0..2],
+            [32..33, 0..1, 15..16],
+        ] {
+            evaluate_product_box(&s, &grid, range.clone(), &mut out, &mut scratch);
+            let mut n = 0;
+            for k in range[2].clone() {
+                for j in range[1].clone() {
+                    for i in range[0].clone() {
+                        assert_eq!(out[n].to_bits(), whole[(k * my + j) * mx + i].to_bits());
+                        n += 1;
+                    }
+                }
+            }
+            assert_eq!(n, out.len());
+        }
+    }
+}

@@ -1,0 +1,195 @@
+//! A cubic input's samples on a lattice, thresholded at an iso-value without resampling
+//! the whole volume: the spline's block ranges say which blocks lie wholly on one side
+//! of iso, and only the lattice points in the other blocks are evaluated (as
+//! `resample` evaluates them, so the flags are those of the resampled samples).
+
+use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use rayon::prelude::*;
+
+use crate::lattice::LatticeGrid;
+
+use super::bspline::{
+    evaluate_product_box, BSpline, BlockRanges, BlockSide, BoxScratch, ProductGrid,
+};
+use super::placement::Placement;
+use super::{Cancel, Cancelled, VolumeError};
+
+/// The lattice samples' sides of an iso-value: 1 where the resampled value is ≥ iso.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Thresholded {
+    pub flags: LatticeGrid<u8>,
+    pub counts: ThresholdCounts,
+}
+
+/// How much of the lattice a thresholding evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ThresholdCounts {
+    /// Lattice points whose value was evaluated (the others lie in one-sided blocks).
+    pub evaluated: usize,
+    /// Blocks of the spline, and those whose range straddles iso.
+    pub blocks: usize,
+    pub straddling: usize,
+}
+
+/// The runs of consecutive indices whose taps fall in the same block along axis `a`.
+fn block_runs(ranges: &BlockRanges, grid: &ProductGrid, a: usize) -> Vec<(usize, Range<usize>)> {
+    let mut runs: Vec<(usize, Range<usize>)> = Vec::new();
+    for (i, tap) in grid.taps(a).iter().enumerate() {
+        let b = ranges.block_of(a, tap);
+        match runs.last_mut() {
+            Some((last, r)) if *last == b => r.end = i + 1,
+            _ => runs.push((b, i..i + 1)),
+        }
+    }
+    runs
+}
+
+/// The flags of every point of `placement` at `iso`, from `spline` (the input's
+/// interpolating spline): 1 where its value is ≥ iso. `cancel` is asked once per
+/// z-run of blocks of every coset.
+pub fn threshold_on_lattice(
+    spline: &BSpline,
+    placement: &Placement,
+    iso: f64,
+    cancel: Cancel<'_>,
+) -> Result<Thresholded, VolumeError> {
+    let ranges = BlockRanges::of(spline);
+    let blocks = ranges.blocks();
+    let straddling = (0..blocks[2])
+        .flat_map(|z| (0..blocks[1]).flat_map(move |y| (0..blocks[0]).map(move |x| [x, y, z])))
+        .filter(|&b| ranges.side(b, iso) == BlockSide::Straddles)
+        .count();
+    let layout = &placement.layout;
+    let h = placement.lattice.unit_length();
+    let step = layout.kind().coset_stride() as f64 * h;
+    let origin = placement.lattice.origin();
+    let mut flags = vec![0u8; layout.len()];
+    let evaluated = AtomicUsize::new(0);
+    let cosets: Vec<_> = layout
+        .cosets()
+        .iter()
+        .map(|c| {
+            let start = [0, 1, 2].map(|a| origin[a] + c.first[a] as f64 * h);
+            let grid = ProductGrid::new(spline, start, [step; 3], c.dims);
+            let runs = [0, 1, 2].map(|a| block_runs(&ranges, &grid, a));
+            (grid, runs, c.dims)
+        })
+        .collect();
+    // One work item per z-run of blocks of a coset: a contiguous part of its storage.
+    let mut rest = flags.as_mut_slice();
+    let mut work = Vec::new();
+    for coset in &cosets {
+        let (_, runs, dims) = coset;
+        let slab = dims[0] * dims[1];
+        for (bz, kz) in &runs[2] {
+            let (chunk, after) = rest.split_at_mut(kz.len() * slab);
+            rest = after;
+            work.push((*bz, kz.clone(), chunk, coset));
+        }
+    }
+    work.into_par_iter().try_for_each_init(
+        || (BoxScratch::default(), Vec::new()),
+        |(scratch, values), (bz, kz, chunk, (grid, runs, dims))| {
+            cancel.check()?;
+            for (by, jy) in &runs[1] {
+                for (bx, ix) in &runs[0] {
+                    let side = ranges.side([*bx, *by, bz], iso);
+                    if side == BlockSide::Straddles {
+                        let range = [ix.clone(), jy.clone(), kz.clone()];
+                        evaluate_product_box(spline, grid, range, values, scratch);
+                        evaluated.fetch_add(values.len(), Ordering::Relaxed);
+                    }
+                    let mut v = values.iter();
+                    for k in 0..kz.len() {
+                        for j in jy.clone() {
+                            let row = &mut chunk[(k * dims[1] + j) * dims[0]..][ix.clone()];
+                            match side {
+                                BlockSide::Above => row.fill(1),
+                                BlockSide::Below => row.fill(0),
+                                BlockSide::Straddles => {
+                                    for (f, x) in row.iter_mut().zip(&mut v) {
+                                        *f = (f64::from(*x) >= iso) as u8;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            Ok::<(), Cancelled>(())
+        },
+    )?;
+    let flags = LatticeGrid::from_vec(layout.clone(), flags).ok_or_else(|| {
+        VolumeError::Invalid("internal: thresholded flags do not match the layout".into())
+    })?;
+    Ok(Thresholded {
+        flags,
+        counts: ThresholdCounts {
+            evaluated: evaluated.into_inner(),
+            blocks: blocks.iter().product(),
+            straddling,
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::LatticeKind;
+    use crate::volume::resample::{resample, resampling_placement};
+    use crate::volume::CubicVolume;
+
+    fn ball(n: usize, radius: f64) -> CubicVolume {
+        let c = (n - 1) as f64 / 2.0;
+        let data = (0..n * n * n)
+            .map(|i| {
+                let p = [i % n, (i / n) % n, i / (n * n)].map(|x| x as f64 - c);
+                let r = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+                (1.0 - (r - radius).tanh()) as f32 * 0.5
+            })
+            .collect();
+        CubicVolume::new([n, n, n], [1.0; 3], data)
+    }
+
+    #[test]
+    fn the_flags_are_those_of_the_resampled_values() {
+        let v = ball(40, 11.0);
+        let spline = BSpline::interpolate(&v).unwrap();
+        for (kind, density) in [
+            (LatticeKind::Bcc, 1.0),
+            (LatticeKind::Fcc, 1.3),
+            (LatticeKind::Cc, 2.0),
+        ] {
+            let dense = resample(&v, kind, density, false).unwrap().volume;
+            let placement = resampling_placement(&v, kind, density).unwrap();
+            for iso in [0.5, 0.93, 1e-4] {
+                let t = threshold_on_lattice(&spline, &placement, iso, Cancel::NEVER).unwrap();
+                let want: Vec<u8> = dense
+                    .grid
+                    .data()
+                    .iter()
+                    .map(|&x| (f64::from(x) >= iso) as u8)
+                    .collect();
+                assert_eq!(
+                    t.flags.data(),
+                    want.as_slice(),
+                    "{kind} {density} iso {iso}"
+                );
+                assert!(t.counts.straddling < t.counts.blocks, "{kind} iso {iso}");
+                assert!(t.counts.evaluated < dense.grid.layout().len());
+            }
+        }
+    }
+
+    #[test]
+    fn a_cancelled_check_stops_the_thresholding() {
+        let v = ball(24, 7.0);
+        let spline = BSpline::interpolate(&v).unwrap();
+        let placement = resampling_placement(&v, LatticeKind::Bcc, 1.0).unwrap();
+        let never = || false;
+        let err = threshold_on_lattice(&spline, &placement, 0.5, Cancel::new(&never)).unwrap_err();
+        assert!(matches!(err, VolumeError::Cancelled(_)), "{err}");
+    }
+}
