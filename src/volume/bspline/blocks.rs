@@ -146,6 +146,19 @@ fn index_span(taps: &[Tap]) -> Range<usize> {
     lo..hi + 1
 }
 
+/// Appends Σ_q w[q]·src[q] element-wise to `out`, summed as `combine4` sums it.
+#[inline]
+fn extend4(out: &mut Vec<f32>, src: [&[f32]; 4], w: [f32; 4]) {
+    let [a, b, c, d] = src;
+    out.extend(
+        a.iter()
+            .zip(b)
+            .zip(c)
+            .zip(d)
+            .map(|(((a, b), c), d)| w[0] * a + w[1] * b + w[2] * c + w[3] * d),
+    );
+}
+
 /// The values of `spline` at the points of `grid` whose indices lie in `range` (x
 /// fastest, into `out`): the X, Y and Z passes of `evaluate_product_grid` restricted to
 /// the coefficients these points read, with the same products summed in the same order.
@@ -181,9 +194,7 @@ pub fn evaluate_product_box(
             let r = t
                 .index
                 .map(|i| &slice[(i - ys.start) * mx..(i - ys.start + 1) * mx]);
-            s.y.extend((0..mx).map(|i| {
-                t.w[0] * r[0][i] + t.w[1] * r[1][i] + t.w[2] * r[2][i] + t.w[3] * r[3][i]
-            }));
+            extend4(&mut s.y, r, t.w);
         }
     }
     // Z pass: out[k, j, i].
@@ -193,10 +204,7 @@ pub fn evaluate_product_box(
         let r = t
             .index
             .map(|i| &s.y[(i - zs.start) * slab..(i - zs.start + 1) * slab]);
-        out.extend(
-            (0..slab)
-                .map(|i| t.w[0] * r[0][i] + t.w[1] * r[1][i] + t.w[2] * r[2][i] + t.w[3] * r[3][i]),
-        );
+        extend4(out, r, t.w);
     }
 }
 
