@@ -16,6 +16,8 @@ faster), per image size. Not part of the build or of CI: it needs VTK and numpy.
     python3 -m venv /tmp/vtkref && /tmp/vtkref/bin/pip install vtk numpy
     cargo build --release
     /tmp/vtkref/bin/python benches/reference/warm_vs_vtk.py --images 256 512 --runs 3
+With --modes it also gives latticeray's median warm frame with shadows, with 2x2 and with
+adaptive antialiasing (same orbit), each against its 1-spp frame of the same run.
 """
 import argparse
 import json
@@ -34,9 +36,24 @@ from oneshot_vs_vtk import vtk_scene_from_file, write_scene, write_volume  # noq
 STEP_DEG = 0.5
 
 
-def latticeray_frames(binary, raw, n, size, frames, work):
+# The modes --modes measures besides one ray a pixel: (name, top-level fields, image fields).
+MODES = [
+    ("shadows", {"shadows": True}, {}),
+    ("2x2 AA", {}, {"antialias": 2}),
+    ("adaptive AA", {}, {"antialias": "adaptive"}),
+]
+
+
+def latticeray_frames(binary, raw, n, size, frames, work, extra=None, image=None):
     path = os.path.join(work, f"warm{n}_{size}.json")
-    write_scene(n, raw, path, size, orbit={"frames": frames, "degrees": STEP_DEG * frames})
+    write_scene(n, raw, path, size, orbit={"frames": frames, "degrees": STEP_DEG * frames},
+                **(extra or {}))
+    if image:
+        with open(path) as f:
+            scene = json.load(f)
+        scene["image"].update(image)
+        with open(path, "w") as f:
+            json.dump(scene, f)
     out = os.path.join(work, f"warm{n}_{size}")
     p = subprocess.run([binary, "render", path, "--out", out], capture_output=True, text=True)
     if p.returncode != 0:
@@ -84,6 +101,8 @@ def main():
     ap.add_argument("--frames", type=int, default=21)
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--binary", default=os.path.join(ROOT, "target", "release", "latticeray"))
+    ap.add_argument("--modes", action="store_true",
+                    help="also latticeray's warm frames with shadows, 2x2 and adaptive AA")
     ap.add_argument("--vtk", default="", help=argparse.SUPPRESS)
     ap.add_argument("--size", type=int, default=256, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -104,6 +123,15 @@ def main():
             vtk += vtk_frames(raw, args.n, size, args.frames)
         print(f"{size:>5d}² {med(lr):13.1f} {med(vtk):8.1f} {med(vtk) / med(lr):14.2f}",
               flush=True)
+        if not args.modes:
+            continue
+        for name, extra, image in MODES:
+            mode = []
+            for _ in range(args.runs):
+                mode += latticeray_frames(args.binary, raw, args.n, size, args.frames, work,
+                                          extra, image)
+            print(f"{'':>6s} {name}: {med(mode):.1f} ms, {med(mode) / med(lr):.2f}x the "
+                  f"1-spp frame", flush=True)
     return 0
 
 
