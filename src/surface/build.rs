@@ -516,10 +516,11 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
                 let coset = &cosets[c];
                 let n = coset.dims[0];
                 let row = coset.base + (k * coset.dims[1] + j) * n;
-                // The neighbour rows, or None where a neighbour row lies outside the box.
-                let neighbour_rows: Vec<Option<(usize, i64, usize)>> = steps[c]
-                    .iter()
-                    .map(|&(c2, d)| {
+                // The neighbour rows, or None where a neighbour row lies outside the box
+                // (at most fourteen: BCC's face neighbours).
+                let mut neighbour_rows = [None; 14];
+                for (slot, &(c2, d)) in neighbour_rows.iter_mut().zip(&steps[c]) {
+                    *slot = {
                         let n2 = &cosets[c2];
                         let (j2, k2) = (j as i64 + d[1], k as i64 + d[2]);
                         let inside = (0..n2.dims[1] as i64).contains(&j2)
@@ -531,8 +532,9 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
                                 n2.dims[0],
                             )
                         })
-                    })
-                    .collect();
+                    };
+                }
+                let neighbour_rows = &neighbour_rows[..steps[c].len()];
                 // interior[i]: sample i and all its face neighbours are object (0 or 1, so
                 // ANDed with a neighbour's flags it keeps just the object bit);
                 // touches[i]: some face neighbour inside the box is object.
@@ -540,7 +542,7 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
                 interior.extend(flags[row..row + n].iter().map(|f| f & OBJECT));
                 touches.clear();
                 touches.resize(n, 0u8);
-                for nr in &neighbour_rows {
+                for nr in neighbour_rows {
                     let Some((start, dx, len)) = *nr else {
                         interior.fill(0);
                         continue;
@@ -563,11 +565,15 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
                         *t |= b & OBJECT;
                     }
                 }
-                for i in 0..n {
+                // band[i] (kept in `touches`): an object sample with a non-object or missing
+                // face neighbour, or a non-object one with an object neighbour. Computed for
+                // the whole row (it vectorises), then read eight samples a word.
+                for ((t, &a), &f) in touches.iter_mut().zip(&interior).zip(&flags[row..row + n]) {
+                    let o = f & OBJECT;
+                    *t = (o & (a ^ 1)) | ((o ^ 1) & *t);
+                }
+                for i in set_bytes(&touches) {
                     let object = flags[row + i] & OBJECT != 0;
-                    if (object && interior[i] != 0) || (!object && touches[i] == 0) {
-                        continue;
-                    }
                     let p = [0, 1, 2].map(|a| coset.first[a] + stride * [i, j, k][a] as i64);
                     acc.push(pack(p));
                     if !object {
@@ -591,6 +597,22 @@ fn band_keys(classification: &Classification) -> Vec<BandKey> {
             a.append(&mut b);
             a
         })
+}
+
+/// The indices of the non-zero bytes of `bytes`, skipping eight zeros at a time.
+fn set_bytes(bytes: &[u8]) -> impl Iterator<Item = usize> + '_ {
+    bytes.chunks(8).enumerate().flat_map(|(c, chunk)| {
+        let mut word = [0u8; 8];
+        word[..chunk.len()].copy_from_slice(chunk);
+        let mut bits = u64::from_le_bytes(word);
+        std::iter::from_fn(move || {
+            (bits != 0).then(|| {
+                let byte = bits.trailing_zeros() as usize / 8;
+                bits &= !(0xffu64 << (8 * byte));
+                c * 8 + byte
+            })
+        })
+    })
 }
 
 /// The classification after moving the surface by `offset`: cells within reach of the band
