@@ -47,8 +47,8 @@ pub struct Surface {
     estimated: OnceLock<Estimated>,
     /// Each band cell's local model, fitted the first time a ray or a normal needs it.
     models: OnceLock<Vec<OnceLock<Option<LocalModel>>>>,
-    /// The band's blocks for empty-space skipping, built on first use.
-    occupancy: OnceLock<Occupancy>,
+    /// The band's blocks for empty-space skipping.
+    occupancy: Occupancy,
     /// Whether the offset moved the surface by reclassifying cells (it left the band).
     pub reclassified: bool,
     /// The continuous field the hits are refined on, when the estimator had one.
@@ -152,7 +152,7 @@ impl Surface {
             samples: classification.layout().clone(),
             estimated: OnceLock::new(),
             models: OnceLock::new(),
-            occupancy: OnceLock::new(),
+            occupancy: Occupancy::new(&band, lattice.kind.coset_stride()),
             band,
             reclassified: false,
             reconstruction: None,
@@ -338,10 +338,9 @@ impl Surface {
             .as_ref()
     }
 
-    /// The coarse occupancy of the band (see `Occupancy`), built on first use.
+    /// The coarse occupancy of the band (see `Occupancy`).
     pub fn occupancy(&self) -> &Occupancy {
-        self.occupancy
-            .get_or_init(|| Occupancy::new(&self.band, self.lattice.kind.coset_stride()))
+        &self.occupancy
     }
 
     /// The outward unit normal at band cell p, from its local model at its centre.

@@ -7,7 +7,9 @@
 
 use crate::geometry::at;
 
-use super::band::{unpack, SurfaceBand};
+use rayon::prelude::*;
+
+use super::band::{unpack, BandKey, SurfaceBand};
 
 /// Side of a block, in cube sides: 2 leaves a thinner occupied shell to trace through than
 /// 4, while blocks of 1 would make the block walk itself the larger cost.
@@ -34,10 +36,10 @@ pub struct Occupancy {
 impl Occupancy {
     /// The grid over the band's bounding box, one unit wider each side, for a lattice of
     /// `stride` lattice units per cube side. Integer arithmetic: it marks blocks for every
-    /// band cell, and integer block indices cost less than float ones. Serial on purpose:
-    /// it runs inside `Surface::occupancy`'s once-lock, and a rayon join in there can
-    /// deadlock two jobs sharing a surface (a worker steals the other job's task, which
-    /// then waits on the lock its own thread holds).
+    /// band cell, and integer block indices cost less than float ones. In parallel over
+    /// the band cells, so it must not run inside a lock that another rayon task can wait
+    /// on (a worker would steal that task and wait on the lock its own thread holds): the
+    /// surface builds it with its band.
     pub fn new(band: &SurfaceBand, stride: i64) -> Self {
         let keys = band.keys();
         let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
@@ -59,23 +61,35 @@ impl Occupancy {
         // Floor division by a power of two is an arithmetic shift.
         let cell =
             |x: i64, a: usize| ((x - lo[a]) >> log_block).clamp(0, dims[a] as i64 - 1) as usize;
-        let mut occupied = vec![false; dims[0] * dims[1] * dims[2]];
-        for &k in keys {
-            let p = unpack(k);
-            let (i0, i1) = (cell(p[0] - stride, 0), cell(p[0] + stride, 0));
-            let (j0, j1) = (cell(p[1] - stride, 1), cell(p[1] + stride, 1));
-            let (k0, k1) = (cell(p[2] - stride, 2), cell(p[2] + stride, 2));
-            // p ± stride spans one block side, so it meets one or two blocks per axis:
-            // the corners of that range cover it, where a loop over the range would
-            // compile to a memset call a row.
-            for k in [k0, k1] {
-                for j in [j0, j1] {
-                    let row = (k * dims[1] + j) * dims[0];
-                    occupied[row + i0] = true;
-                    occupied[row + i1] = true;
+        let blocks = dims[0] * dims[1] * dims[2];
+        let mark = |mut occupied: Vec<bool>, keys: &[BandKey]| {
+            for &k in keys {
+                let p = unpack(k);
+                let (i0, i1) = (cell(p[0] - stride, 0), cell(p[0] + stride, 0));
+                let (j0, j1) = (cell(p[1] - stride, 1), cell(p[1] + stride, 1));
+                let (k0, k1) = (cell(p[2] - stride, 2), cell(p[2] + stride, 2));
+                // p ± stride spans one block side, so it meets one or two blocks per axis:
+                // the corners of that range cover it, where a loop over the range would
+                // compile to a memset call a row.
+                for k in [k0, k1] {
+                    for j in [j0, j1] {
+                        let row = (k * dims[1] + j) * dims[0];
+                        occupied[row + i0] = true;
+                        occupied[row + i1] = true;
+                    }
                 }
             }
-        }
+            occupied
+        };
+        // Each thread marks its own grid over a share of the cells; the grids are ORed.
+        let occupied = keys
+            .par_chunks(1 << 15)
+            .fold(|| vec![false; blocks], mark)
+            .reduce_with(|mut a, b| {
+                a.iter_mut().zip(&b).for_each(|(a, b)| *a |= b);
+                a
+            })
+            .unwrap_or_else(|| vec![false; blocks]);
         let (lo, block) = (lo.map(|c| c as f64), block as f64);
         let boundary = boundary(dims, &occupied);
         let boundary_groups = groups(dims, &boundary);
