@@ -92,13 +92,26 @@ impl TraceCells {
                 slices_of_plane[((z - lo[2]) >> shifts[2]) as usize].push((coset, k));
             }
         }
+        // A band cell holds at least 60 bytes elsewhere (key, models, bricks): 2³¹ of
+        // them cannot be in memory.
+        assert!(band.len() < (1 << 31) - 1, "{} band cells", band.len());
+        // The band cells' words by plane, so that each plane's fill also sets its slots.
+        let mut band_of_plane: Vec<Vec<(u32, u32)>> = vec![Vec::new(); dims[2] as usize];
+        let mut outside = 0;
+        for (slot, p) in band.points().enumerate() {
+            match grid.index(p) {
+                Some(i) => band_of_plane[i / plane].push(((i % plane) as u32, slot as u32)),
+                None => outside += 1,
+            }
+        }
+        debug_assert_eq!(outside, 0, "band cells beyond a face neighbour of the box");
         let placed = &grid;
         let mut cells = vec![TraceCell::EMPTY; (dims[0] * dims[1] * dims[2]) as usize];
         cells
             .par_chunks_mut(plane)
-            .zip(&slices_of_plane)
+            .zip(slices_of_plane.par_iter().zip(&band_of_plane))
             .enumerate()
-            .for_each(|(r2, (out, slices))| {
+            .for_each(|(r2, (out, (slices, band_cells)))| {
                 for &(coset, k) in slices {
                     let [nx, ny, _] = coset.dims;
                     for j in 0..ny {
@@ -117,19 +130,11 @@ impl TraceCells {
                         }
                     }
                 }
+                for &(i, slot) in band_cells {
+                    out[i as usize].0 |= (slot + 1) << 1;
+                }
             });
         grid.cells = cells;
-        // A band cell holds at least 60 bytes elsewhere (key, models, bricks): 2³¹ of
-        // them cannot be in memory.
-        assert!(band.len() < (1 << 31) - 1, "{} band cells", band.len());
-        let mut outside = 0;
-        for (slot, p) in band.points().enumerate() {
-            match grid.index(p) {
-                Some(i) => grid.cells[i].0 |= (slot as u32 + 1) << 1,
-                None => outside += 1,
-            }
-        }
-        debug_assert_eq!(outside, 0, "band cells beyond a face neighbour of the box");
         grid
     }
 
