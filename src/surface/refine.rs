@@ -5,11 +5,12 @@
 //! reconstruction's gradient as the normal. So hits and normals keep the detail of the
 //! samples, which models fitted over two cube sides smooth away.
 
-use std::sync::Arc;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Arc, OnceLock};
 
 use crate::geometry::{at, dot, length, scale};
 use crate::lattice::clip_ray_to_box;
-use crate::volume::ScalarField;
+use crate::volume::{CellBounded, ScalarField};
 
 /// A refinement has converged when a step moves the point less than this many cube sides.
 const CONVERGED: f64 = 1e-5;
@@ -25,6 +26,78 @@ pub struct Reconstruction {
     world_max: [f64; 3],
     /// The lattice's cube side (world units), the scale of the march and its tolerances.
     cube_side: f64,
+    /// Per group of the field's cells, an upper bound of the field, for the march to step
+    /// over points that cannot reach iso; made on the first march, shared by clones.
+    ceilings: Arc<OnceLock<Option<Ceilings>>>,
+}
+
+/// Side of a group of cells that shares one ceiling, in cells: 1 bounds each cell's own
+/// polynomial, the tightest bound, at 4 bytes a cell (as much as the coefficients).
+const CEILING_GROUP: usize = 1;
+
+/// Upper bounds of a cell-bounded field per group of CEILING_GROUP³ cells, each computed
+/// the first time a march asks for it (a frame meets a thin shell of the cells, and many
+/// rays meet each of those), without a lock: two threads computing the same group store
+/// the same bits.
+struct Ceilings {
+    groups: [usize; 3],
+    /// f32 bits of the bound (rounded up) plus one; 0: not computed yet.
+    bits: Vec<AtomicU32>,
+}
+
+impl Ceilings {
+    fn new(field: &dyn CellBounded) -> Self {
+        let groups = field.cells().map(|n| n.div_ceil(CEILING_GROUP));
+        let count = groups.iter().product();
+        Ceilings {
+            groups,
+            bits: (0..count).map(|_| AtomicU32::new(0)).collect(),
+        }
+    }
+
+    fn bytes(&self) -> usize {
+        self.bits.len() * std::mem::size_of::<AtomicU32>()
+    }
+
+    /// Whether every value of `field` in the cell of x is below `level`.
+    #[inline]
+    fn below(&self, field: &dyn CellBounded, x: [f64; 3], level: f64) -> bool {
+        let g = field.cell_of(x).map(|c| c / CEILING_GROUP);
+        let k = (g[2] * self.groups[1] + g[1]) * self.groups[0] + g[0];
+        let mut stored = self.bits[k].load(Ordering::Relaxed);
+        if stored == 0 {
+            stored = ceiling_bits(self.ceiling(field, g));
+            self.bits[k].store(stored, Ordering::Relaxed);
+        }
+        (f32::from_bits(stored - 1) as f64) < level
+    }
+
+    /// The largest upper bound of the cells of group g.
+    fn ceiling(&self, field: &dyn CellBounded, g: [usize; 3]) -> f64 {
+        let cells = field.cells();
+        let span = |a: usize| g[a] * CEILING_GROUP..((g[a] + 1) * CEILING_GROUP).min(cells[a]);
+        let mut top = f64::NEG_INFINITY;
+        for z in span(2) {
+            for y in span(1) {
+                for x in span(0) {
+                    top = top.max(field.cell_range([x, y, z]).1);
+                }
+            }
+        }
+        top
+    }
+}
+
+/// The stored bits of a ceiling: as f32 rounded up (+∞ for NaN), plus one, so that 0 is
+/// free to mean "not computed" (no ceiling has the all-ones NaN bits).
+fn ceiling_bits(top: f64) -> u32 {
+    let mut c = top as f32;
+    if top.is_nan() {
+        c = f32::INFINITY;
+    } else if (c as f64) < top {
+        c = c.next_up();
+    }
+    c.to_bits() + 1
 }
 
 impl std::fmt::Debug for Reconstruction {
@@ -50,7 +123,15 @@ impl Reconstruction {
             iso,
             world_max,
             cube_side,
+            ceilings: Arc::new(OnceLock::new()),
         }
+    }
+
+    /// The field's ceilings, made on first use; None when the field has no cells to bound.
+    fn ceilings(&self) -> Option<&Ceilings> {
+        self.ceilings
+            .get_or_init(|| self.field.cell_bounded().map(Ceilings::new))
+            .as_ref()
     }
 
     /// The field the hits are marched on.
@@ -68,9 +149,10 @@ impl Reconstruction {
         self.world_max
     }
 
-    /// Bytes of the field's coefficients.
+    /// Bytes of the field's coefficients and of its ceilings once they are made.
     pub fn bytes(&self) -> usize {
-        self.field.bytes()
+        let ceilings = self.ceilings.get().and_then(Option::as_ref);
+        self.field.bytes() + ceilings.map_or(0, Ceilings::bytes)
     }
 
     fn inside_box(&self, x: [f64; 3]) -> bool {
@@ -133,11 +215,15 @@ const MAX_REFINE: usize = 40;
 
 /// One ray's march over the reconstruction, segment by segment of the ray: the value
 /// minus iso on a grid of `step` along the ray, inside the box, with the last point
-/// evaluated (below iso) carried from one segment to the next, so that a segment costs
-/// its length / step evaluations and a crossing in a stretch that was not marched is
-/// still bracketed when the march resumes.
+/// marched (below iso) carried from one segment to the next, so that a segment costs
+/// at most its length / step evaluations and a crossing in a stretch that was not marched
+/// is still bracketed when the march resumes. A point whose cell's ceiling lies below iso
+/// is known to be below iso without an evaluation: its value is computed only if it turns
+/// out to bracket a crossing, so the march finds what evaluating every point would.
 pub struct March<'r> {
     reconstruction: &'r Reconstruction,
+    /// The field's cells and their ceilings, when it has them.
+    bounded: Option<(&'r dyn CellBounded, &'r Ceilings)>,
     origin: [f64; 3],
     dir: [f64; 3],
     /// The ray's span inside the box (and the query's interval).
@@ -145,8 +231,9 @@ pub struct March<'r> {
     step: f64,
     /// Whether the ray starts inside the box (the eye is in the volume).
     starts_inside: bool,
-    /// The last point marched and its value − iso (negative: outside the object).
-    last: Option<(f64, f64)>,
+    /// The last point marched and its value − iso (negative: outside the object; None
+    /// when only its ceiling was looked at).
+    last: Option<(f64, Option<f64>)>,
 }
 
 impl<'r> March<'r> {
@@ -161,8 +248,13 @@ impl<'r> March<'r> {
     ) -> Option<Self> {
         let (t0, t1) = clip_ray_to_box(origin, dir, [0.0; 3], reconstruction.world_max, t_min)?;
         let t1 = t1.min(t_max);
+        let bounded = reconstruction
+            .field
+            .cell_bounded()
+            .zip(reconstruction.ceilings());
         (t0 <= t1).then(|| March {
             reconstruction,
+            bounded,
             origin,
             dir,
             span: (t0, t1),
@@ -182,9 +274,34 @@ impl<'r> March<'r> {
         t.clamp(self.span.0, self.span.1)
     }
 
+    /// The march that evaluates every point (no ceilings): what the ceilings must not change.
+    #[cfg(test)]
+    fn evaluating_every_point(mut self) -> Self {
+        self.bounded = None;
+        self
+    }
+
     fn excess(&self, t: f64) -> f64 {
         let r = self.reconstruction;
         r.field.value(at(self.origin, self.dir, t)) - r.iso
+    }
+
+    /// The value − iso at t, or None where the ceiling of its cell says it is below iso.
+    #[inline]
+    fn excess_unless_below(&self, t: f64) -> Option<f64> {
+        let r = self.reconstruction;
+        let x = at(self.origin, self.dir, t);
+        if let Some((field, ceilings)) = self.bounded {
+            if ceilings.below(field, x, r.iso) {
+                return None;
+            }
+        }
+        Some(r.field.value(x) - r.iso)
+    }
+
+    /// The value − iso of a marched point at t, evaluated now if only its ceiling was.
+    fn known(&self, t: f64, g: Option<f64>) -> f64 {
+        g.unwrap_or_else(|| self.excess(t))
     }
 
     /// The first crossing of the ray into the object with t in [from, to], marched from
@@ -199,24 +316,23 @@ impl<'r> March<'r> {
         }
         let (mut t, mut g) = match self.last {
             Some((t, g)) if t >= from - self.step => (t, g),
-            last => {
-                let g = self.excess(from);
-                if g >= 0.0 {
+            last => match self.excess_unless_below(from) {
+                Some(g) if g >= 0.0 => {
                     return Some(match last {
-                        Some((lt, lg)) => self.refine(lt, lg, from, g),
+                        Some((lt, lg)) => self.refine(lt, self.known(lt, lg), from, g),
                         None => self.start_inside(from),
                     });
                 }
-                (from, g)
-            }
+                g => (from, g),
+            },
         };
         // At most (to − from) / step + 1 steps.
         let steps = ((to - t) / self.step).floor().max(0.0) as usize;
         for _ in 0..steps {
             let next = t + self.step;
-            let gn = self.excess(next);
-            if gn >= 0.0 {
-                return Some(self.refine(t, g, next, gn));
+            let gn = self.excess_unless_below(next);
+            if let Some(gn) = gn.filter(|gn| *gn >= 0.0) {
+                return Some(self.refine(t, self.known(t, g), next, gn));
             }
             (t, g) = (next, gn);
         }
@@ -357,6 +473,109 @@ mod tests {
         assert_eq!((c.t, c.normal), (0.0, [0.0, -1.0, 0.0]));
         // A ray that misses the box has no march.
         assert!(March::new(&r, [0.0, 30.0, 5.0], [1.0, 0.0, 0.0], 0.0, 1e9).is_none());
+    }
+
+    /// A pseudo-random number in [0, 1) from a 64-bit LCG state.
+    fn uniform(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// The spline of dims samples of f at unit spacing.
+    fn spline(dims: [usize; 3], f: impl Fn([f64; 3]) -> f64) -> crate::volume::bspline::BSpline {
+        let mut data = Vec::new();
+        for k in 0..dims[2] {
+            for j in 0..dims[1] {
+                for i in 0..dims[0] {
+                    data.push(f([i as f64, j as f64, k as f64]) as f32);
+                }
+            }
+        }
+        let volume = crate::volume::CubicVolume::new(dims, [1.0; 3], data);
+        crate::volume::bspline::BSpline::interpolate(&volume).unwrap()
+    }
+
+    #[test]
+    fn the_ceilings_change_no_crossing_of_the_march() {
+        let mut noise = 7u64;
+        let rough: Vec<f64> = (0..20 * 20 * 20).map(|_| uniform(&mut noise)).collect();
+        // Each field with its iso and the least fraction of points its ceilings must decide
+        // (white noise bounds poorly: it tests only that nothing changes).
+        let fields: [(&str, crate::volume::bspline::BSpline, f64, f64); 3] = [
+            (
+                "ball",
+                spline([24, 20, 18], |w| {
+                    let d = [w[0] - 11.0, w[1] - 9.5, w[2] - 8.0];
+                    -(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+                }),
+                -6.0,
+                0.2,
+            ),
+            (
+                "waves",
+                spline([30, 30, 30], |w| {
+                    (0.9 * w[0]).sin() * (0.7 * w[1]).cos() + 0.3 * (1.3 * w[2]).sin()
+                }),
+                0.4,
+                0.2,
+            ),
+            (
+                "noise",
+                spline([20, 20, 20], |w| {
+                    rough[(w[2] as usize * 20 + w[1] as usize) * 20 + w[0] as usize]
+                }),
+                0.7,
+                0.0,
+            ),
+        ];
+        for (name, field, iso, decided) in fields {
+            let max = field.dims().map(|n| (n - 1) as f64);
+            let r = Reconstruction::new(Arc::new(field), iso, max, 1.0);
+            let (mut hits, mut skipped, mut marched) = (0, 0, 0);
+            let mut state = 11u64;
+            for _ in 0..400 {
+                let centre = max.map(|m| m * (0.2 + 0.6 * uniform(&mut state)));
+                let z = 2.0 * uniform(&mut state) - 1.0;
+                let phi = std::f64::consts::TAU * uniform(&mut state);
+                let s = (1.0 - z * z).sqrt();
+                let dir = [s * phi.cos(), s * phi.sin(), z];
+                let origin = at(centre, dir, -60.0);
+                let Some(mut fast) = March::new(&r, origin, dir, 0.0, f64::INFINITY) else {
+                    continue;
+                };
+                let mut plain = March::new(&r, origin, dir, 0.0, f64::INFINITY)
+                    .unwrap()
+                    .evaluating_every_point();
+                let (t0, t1) = fast.span;
+                let (field, ceilings) = fast.bounded.expect("a spline has ceilings");
+                let mut t = t0 - 0.5;
+                while t < t1 + 0.5 {
+                    marched += 1;
+                    skipped += ceilings.below(field, at(origin, dir, t), iso) as usize;
+                    t += 0.25;
+                }
+                // Stretches of random length with gaps between them, as a trace gives.
+                let mut from = t0 - 1.0;
+                while from < t1 + 1.0 {
+                    let to = from + 3.0 * uniform(&mut state);
+                    let (a, b) = (fast.over(from, to), plain.over(from, to));
+                    assert_eq!(a, b, "{name}: ray {origin:?} {dir:?} over [{from}, {to}]");
+                    if a.is_some() {
+                        hits += 1;
+                        break;
+                    }
+                    from =
+                        to + 2.0 * uniform(&mut state) * (uniform(&mut state) < 0.3) as u8 as f64;
+                }
+            }
+            assert!(hits > 50, "{name}: {hits} hits");
+            assert!(
+                skipped as f64 >= decided * marched as f64,
+                "{name}: ceilings below iso at {skipped} of {marched} points"
+            );
+        }
     }
 
     #[test]

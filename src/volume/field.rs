@@ -12,6 +12,26 @@ pub trait ScalarField: Send + Sync {
     fn bytes(&self) -> usize {
         0
     }
+
+    /// The field as a piecewise polynomial on a grid of cells, whose values can be bounded
+    /// per cell (`CellBounded`); None when it is not one.
+    fn cell_bounded(&self) -> Option<&dyn CellBounded> {
+        None
+    }
+}
+
+/// A field that is one polynomial on each cell of a grid, with a cheap bound of its values
+/// per cell: where the bound lies below a level, no evaluation there can reach it.
+pub trait CellBounded: Send + Sync {
+    /// Cells per axis.
+    fn cells(&self) -> [usize; 3];
+
+    /// The cell of world position x (each coordinate below `cells()` on its axis): the
+    /// cell whose polynomial `ScalarField::value` evaluates there.
+    fn cell_of(&self, x: [f64; 3]) -> [usize; 3];
+
+    /// Bounds (lo, hi) of every value `ScalarField::value` returns in `cell`.
+    fn cell_range(&self, cell: [usize; 3]) -> (f64, f64);
 }
 
 /// An analytic synthetic field seen as a `ScalarField`.
@@ -38,6 +58,25 @@ impl ScalarField for super::bspline::BSpline {
 
     fn bytes(&self) -> usize {
         super::bspline::BSpline::bytes(self)
+    }
+
+    fn cell_bounded(&self) -> Option<&dyn CellBounded> {
+        Some(self)
+    }
+}
+
+impl CellBounded for super::bspline::BSpline {
+    fn cells(&self) -> [usize; 3] {
+        super::bspline::BSpline::cells(self)
+    }
+
+    #[inline]
+    fn cell_of(&self, x: [f64; 3]) -> [usize; 3] {
+        super::bspline::BSpline::cell_of(self, x)
+    }
+
+    fn cell_range(&self, cell: [usize; 3]) -> (f64, f64) {
+        super::bspline::BSpline::cell_range(self, cell)
     }
 }
 

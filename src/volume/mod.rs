@@ -18,5 +18,5 @@ pub(crate) use cancel::test_support;
 pub use cancel::{Cancel, Cancelled};
 pub use cubic::CubicVolume;
 pub use error::VolumeError;
-pub use field::{AnalyticScalarField, ScalarField};
+pub use field::{AnalyticScalarField, CellBounded, ScalarField};
 pub use lattice_volume::LatticeVolume;

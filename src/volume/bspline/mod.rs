@@ -111,40 +111,108 @@ impl BSpline {
         [0, 1, 2].map(|a| self.axis_tap(a, w[a]))
     }
 
-    /// The four coefficient indices and value weights of world coordinate `x` on axis `a`,
-    /// clamped to the box: `axis_tap` without the derivative weights, which the march's
-    /// value-only evaluations never read.
+    /// The cell i and fraction t of world coordinate `x` on axis `a`, clamped to the box:
+    /// the one place `value` and `cell_of` locate a point, so they agree on its cell.
     #[inline]
-    fn value_tap(&self, a: usize, x: f64) -> ([usize; 4], [f32; 4]) {
+    fn locate_axis(&self, a: usize, x: f64) -> (i64, f64) {
+        locate(x / self.spacing[a], self.dims[a])
+    }
+
+    /// The four coefficient indices (mirrored at the box's faces) of cell i on axis `a`.
+    #[inline]
+    fn cell_indices(&self, a: usize, i: i64) -> [usize; 4] {
         let n = self.dims[a];
-        let (i, t) = locate(x / self.spacing[a], n);
-        let index = if i >= 1 && i + 2 < n as i64 {
+        if i >= 1 && i + 2 < n as i64 {
             let i = i as usize;
             [i - 1, i, i + 1, i + 2]
         } else {
             [0, 1, 2, 3].map(|q| mirror(i - 1 + q as i64, n))
-        };
-        (index, weights(t).map(|x| x as f32))
+        }
     }
 
     /// The spline's value at world position `w`; NaN for a NaN position. Σ over the 4×4×4
-    /// neighbourhood of c · wx·wy·wz, in f64.
+    /// neighbourhood of c · wx·wy·wz: each row of four x taps in f32 lanes weighted by
+    /// wy·wz (the march evaluates this a dozen times a ray), the four lanes summed in f64;
+    /// it agrees with the exact spline to ~1e-6 of the largest coefficient it reads.
     pub fn value(&self, w: [f64; 3]) -> f64 {
-        let [(ix, wx), (iy, wy), (iz, wz)] = [0, 1, 2].map(|a| self.value_tap(a, w[a]));
+        let [(ix, tx), (iy, ty), (iz, tz)] = [0, 1, 2].map(|a| self.locate_axis(a, w[a]));
+        let [wx, wy, wz] = [tx, ty, tz].map(|t| weights(t).map(|x| x as f32));
         let [nx, ny, _] = self.dims;
-        let mut total = 0.0;
-        for (kz, &fz) in iz.iter().zip(&wz) {
-            for (ky, &fy) in iy.iter().zip(&wy) {
-                let row = &self.coefficients[(kz * ny + ky) * nx..];
-                let line: f64 = ix
-                    .iter()
-                    .zip(&wx)
-                    .map(|(&kx, &fx)| fx as f64 * row[kx] as f64)
-                    .sum();
-                total += fz as f64 * fy as f64 * line;
+        let [jx, jy, jz] = [(0, ix), (1, iy), (2, iz)].map(|(a, i)| self.cell_indices(a, i));
+        let mut lanes = [0.0f32; 4];
+        // Interior along x: the four taps of a row are consecutive coefficients.
+        let consecutive = jx[3] == jx[0] + 3;
+        for (&kz, &fz) in jz.iter().zip(&wz) {
+            for (&ky, &fy) in jy.iter().zip(&wy) {
+                let base = (kz * ny + ky) * nx;
+                let f = fz * fy;
+                let c: [f32; 4] = if consecutive {
+                    let row = &self.coefficients[base + jx[0]..base + jx[0] + 4];
+                    [row[0], row[1], row[2], row[3]]
+                } else {
+                    jx.map(|k| self.coefficients[base + k])
+                };
+                for s in 0..4 {
+                    lanes[s] += f * c[s];
+                }
             }
         }
-        total
+        (0..4).map(|s| wx[s] as f64 * lanes[s] as f64).sum()
+    }
+
+    /// The cells of the spline's box: on each (an interval between two samples per axis,
+    /// or the single sample of a one-sample axis) it is one tensor cubic polynomial.
+    pub fn cells(&self) -> [usize; 3] {
+        self.dims.map(|n| n.saturating_sub(1).max(1))
+    }
+
+    /// The cell whose polynomial `value` evaluates at world position `w` (clamped to the
+    /// box as `value` clamps it; a NaN coordinate gives cell 0 on its axis).
+    #[inline]
+    pub fn cell_of(&self, w: [f64; 3]) -> [usize; 3] {
+        [0, 1, 2].map(|a| self.locate_axis(a, w[a]).0 as usize)
+    }
+
+    /// A lower and an upper bound of every value `value` returns in `cell` (`cells`): the
+    /// extremes of the polynomial's Bézier coefficients on the cell (the convex hull
+    /// property), bounded separably per axis, widened by the evaluation's rounding.
+    pub fn cell_range(&self, cell: [usize; 3]) -> (f64, f64) {
+        // B-spline coefficients c0..c3 of a cell → its four Bézier coefficients.
+        const BEZIER: [[f64; 4]; 4] = [
+            [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0, 0.0],
+            [0.0, 4.0 / 6.0, 2.0 / 6.0, 0.0],
+            [0.0, 2.0 / 6.0, 4.0 / 6.0, 0.0],
+            [0.0, 1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0],
+        ];
+        // The range of Σ_q β_mq·[lo_q, hi_q] over the four Bézier rows m (β ≥ 0).
+        let hull = |lo: [f64; 4], hi: [f64; 4]| {
+            BEZIER
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), b| {
+                    let bl: f64 = (0..4).map(|q| b[q] * lo[q]).sum();
+                    let bh: f64 = (0..4).map(|q| b[q] * hi[q]).sum();
+                    (l.min(bl), h.max(bh))
+                })
+        };
+        let [jx, jy, jz] = [0, 1, 2].map(|a| self.cell_indices(a, cell[a] as i64));
+        let [nx, ny, _] = self.dims;
+        let mut largest = 0.0f64;
+        let (mut zlo, mut zhi) = ([0.0; 4], [0.0; 4]);
+        for (q, &kz) in jz.iter().enumerate() {
+            let (mut ylo, mut yhi) = ([0.0; 4], [0.0; 4]);
+            for (r, &ky) in jy.iter().enumerate() {
+                let base = (kz * ny + ky) * nx;
+                let c = jx.map(|k| self.coefficients[base + k] as f64);
+                largest = c.iter().fold(largest, |m, v| m.max(v.abs()));
+                (ylo[r], yhi[r]) = hull(c, c);
+            }
+            (zlo[q], zhi[q]) = hull(ylo, yhi);
+        }
+        let (lo, hi) = hull(zlo, zhi);
+        // `value` rounds its weights and lanes to f32: a few 1e-7 of the largest
+        // coefficient it reads, widened tenfold.
+        let slack = 1e-5 * largest;
+        (lo - slack, hi + slack)
     }
 
     /// Value and gradient (world units: d/dx of the world coordinate) at world position `w`.
@@ -258,6 +326,51 @@ mod tests {
         assert_eq!(g_out[0], 0.0);
         assert_eq!(g_in[1], g_out[1]);
         assert!(s.value([f64::NAN, 0.0, 0.0]).is_nan());
+    }
+
+    #[test]
+    fn cell_ranges_bound_every_value_in_their_cells() {
+        let dims = [7, 6, 5];
+        let spacing = [0.5, 1.0, 2.0];
+        let v = volume(dims, spacing, |w| {
+            ((w[0] * 3.1 + w[1] * 1.7 + w[2]).sin() * 50.0).round()
+        });
+        let s = BSpline::interpolate(&v).unwrap();
+        assert_eq!(s.cells(), [6, 5, 4]);
+        let mut tightest = f64::INFINITY;
+        for k in 0..4 {
+            for j in 0..5 {
+                for i in 0..6 {
+                    let (lo, hi) = s.cell_range([i, j, k]);
+                    let (mut vmin, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY);
+                    for q in 0..125 {
+                        // Five points per axis, both faces of the cell included.
+                        let f = [q % 5, (q / 5) % 5, q / 25].map(|d| d as f64 / 4.0);
+                        let w = [i, j, k].map(|c| c as f64);
+                        let x = [0, 1, 2].map(|a| (w[a] + f[a]) * spacing[a]);
+                        let inner = f.iter().all(|&f| f < 1.0);
+                        assert!(!inner || s.cell_of(x) == [i, j, k], "{x:?}");
+                        // A point on a far face belongs to the next cell as well.
+                        let (lo, hi) = if inner {
+                            (lo, hi)
+                        } else {
+                            s.cell_range(s.cell_of(x))
+                        };
+                        let value = s.value(x);
+                        assert!(lo <= value && value <= hi, "{lo} {value} {hi}");
+                        (vmin, vmax) = (vmin.min(value), vmax.max(value));
+                    }
+                    tightest = tightest.min((hi - lo) / (vmax - vmin).max(1e-9));
+                }
+            }
+        }
+        // The hull is a bound, not the whole range of the coefficients.
+        assert!(tightest < 3.0, "{tightest}");
+        // Outside the box a point lies in the nearest cell, whose range holds its value.
+        let far = [-4.0, 2.5, 30.0];
+        let (lo, hi) = s.cell_range(s.cell_of(far));
+        assert_eq!(s.cell_of(far), [0, 2, 3]);
+        assert!(lo <= s.value(far) && s.value(far) <= hi);
     }
 
     #[test]
