@@ -107,10 +107,6 @@ impl BSpline {
         Tap::new(u, self.dims[a], scale)
     }
 
-    fn taps(&self, w: [f64; 3]) -> [Tap; 3] {
-        [0, 1, 2].map(|a| self.axis_tap(a, w[a]))
-    }
-
     /// The cell i and fraction t of world coordinate `x` on axis `a`, clamped to the box:
     /// the one place `value` and `cell_of` locate a point, so they agree on its cell.
     #[inline]
@@ -135,29 +131,52 @@ impl BSpline {
     /// wy·wz (the march evaluates this a dozen times a ray), the four lanes summed in f64;
     /// it agrees with the exact spline to ~1e-6 of the largest coefficient it reads.
     pub fn value(&self, w: [f64; 3]) -> f64 {
-        let [(ix, tx), (iy, ty), (iz, tz)] = [0, 1, 2].map(|a| self.locate_axis(a, w[a]));
-        let [wx, wy, wz] = [tx, ty, tz].map(|t| weights(t).map(|x| x as f32));
+        let (ix, tx) = self.locate_axis(0, w[0]);
+        let (iy, ty) = self.locate_axis(1, w[1]);
+        let (iz, tz) = self.locate_axis(2, w[2]);
+        let (wx, wy, wz) = (weights_f32(tx), weights_f32(ty), weights_f32(tz));
         let [nx, ny, _] = self.dims;
-        let [jx, jy, jz] = [(0, ix), (1, iy), (2, iz)].map(|(a, i)| self.cell_indices(a, i));
+        let plane = nx * ny;
         let mut lanes = [0.0f32; 4];
-        // Interior along x: the four taps of a row are consecutive coefficients.
-        let consecutive = jx[3] == jx[0] + 3;
-        for (&kz, &fz) in jz.iter().zip(&wz) {
-            for (&ky, &fy) in jy.iter().zip(&wy) {
-                let base = (kz * ny + ky) * nx;
-                let f = fz * fy;
-                let c: [f32; 4] = if consecutive {
-                    let row = &self.coefficients[base + jx[0]..base + jx[0] + 4];
-                    [row[0], row[1], row[2], row[3]]
-                } else {
-                    jx.map(|k| self.coefficients[base + k])
-                };
-                for s in 0..4 {
-                    lanes[s] += f * c[s];
+        if let Some(base) = self.interior_base([ix, iy, iz]) {
+            // No folding: every row is four consecutive coefficients, one vector.
+            for q in 0..4 {
+                for r in 0..4 {
+                    let f = wz[q] * wy[r];
+                    let start = base + q * plane + r * nx;
+                    let row = &self.coefficients[start..start + 4];
+                    for s in 0..4 {
+                        lanes[s] += f * row[s];
+                    }
+                }
+            }
+        } else {
+            let jx = self.cell_indices(0, ix);
+            let jy = self.cell_indices(1, iy);
+            let jz = self.cell_indices(2, iz);
+            for q in 0..4 {
+                for r in 0..4 {
+                    let f = wz[q] * wy[r];
+                    let row = &self.coefficients[jz[q] * plane + jy[r] * nx..];
+                    let c = [row[jx[0]], row[jx[1]], row[jx[2]], row[jx[3]]];
+                    for s in 0..4 {
+                        lanes[s] += f * c[s];
+                    }
                 }
             }
         }
-        (0..4).map(|s| wx[s] as f64 * lanes[s] as f64).sum()
+        (wx[0] as f64 * lanes[0] as f64 + wx[1] as f64 * lanes[1] as f64)
+            + (wx[2] as f64 * lanes[2] as f64 + wx[3] as f64 * lanes[3] as f64)
+    }
+
+    /// The index of the first coefficient cell i reads when no axis folds at the faces
+    /// (1 ≤ i and i + 2 < n on each axis), None otherwise.
+    #[inline]
+    fn interior_base(&self, i: [i64; 3]) -> Option<usize> {
+        let [nx, ny, nz] = self.dims.map(|n| n as i64);
+        let inside = |i: i64, n: i64| i >= 1 && i + 2 < n;
+        (inside(i[0], nx) && inside(i[1], ny) && inside(i[2], nz))
+            .then(|| (((i[2] - 1) * ny + (i[1] - 1)) * nx + (i[0] - 1)) as usize)
     }
 
     /// The cells of the spline's box: on each (an interval between two samples per axis,
@@ -170,45 +189,36 @@ impl BSpline {
     /// box as `value` clamps it; a NaN coordinate gives cell 0 on its axis).
     #[inline]
     pub fn cell_of(&self, w: [f64; 3]) -> [usize; 3] {
-        [0, 1, 2].map(|a| self.locate_axis(a, w[a]).0 as usize)
+        [
+            self.locate_axis(0, w[0]).0 as usize,
+            self.locate_axis(1, w[1]).0 as usize,
+            self.locate_axis(2, w[2]).0 as usize,
+        ]
     }
 
     /// A lower and an upper bound of every value `value` returns in `cell` (`cells`): the
     /// extremes of the polynomial's Bézier coefficients on the cell (the convex hull
     /// property), bounded separably per axis, widened by the evaluation's rounding.
     pub fn cell_range(&self, cell: [usize; 3]) -> (f64, f64) {
-        // B-spline coefficients c0..c3 of a cell → its four Bézier coefficients.
-        const BEZIER: [[f64; 4]; 4] = [
-            [1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0, 0.0],
-            [0.0, 4.0 / 6.0, 2.0 / 6.0, 0.0],
-            [0.0, 2.0 / 6.0, 4.0 / 6.0, 0.0],
-            [0.0, 1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0],
-        ];
-        // The range of Σ_q β_mq·[lo_q, hi_q] over the four Bézier rows m (β ≥ 0).
-        let hull = |lo: [f64; 4], hi: [f64; 4]| {
-            BEZIER
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), b| {
-                    let bl: f64 = (0..4).map(|q| b[q] * lo[q]).sum();
-                    let bh: f64 = (0..4).map(|q| b[q] * hi[q]).sum();
-                    (l.min(bl), h.max(bh))
-                })
-        };
-        let [jx, jy, jz] = [0, 1, 2].map(|a| self.cell_indices(a, cell[a] as i64));
+        let jx = self.cell_indices(0, cell[0] as i64);
+        let jy = self.cell_indices(1, cell[1] as i64);
+        let jz = self.cell_indices(2, cell[2] as i64);
         let [nx, ny, _] = self.dims;
         let mut largest = 0.0f64;
         let (mut zlo, mut zhi) = ([0.0; 4], [0.0; 4]);
-        for (q, &kz) in jz.iter().enumerate() {
+        for q in 0..4 {
             let (mut ylo, mut yhi) = ([0.0; 4], [0.0; 4]);
-            for (r, &ky) in jy.iter().enumerate() {
-                let base = (kz * ny + ky) * nx;
-                let c = jx.map(|k| self.coefficients[base + k] as f64);
-                largest = c.iter().fold(largest, |m, v| m.max(v.abs()));
-                (ylo[r], yhi[r]) = hull(c, c);
+            for r in 0..4 {
+                let row = &self.coefficients[(jz[q] * ny + jy[r]) * nx..];
+                let c = [row[jx[0]], row[jx[1]], row[jx[2]], row[jx[3]]].map(f64::from);
+                for v in c {
+                    largest = greater(largest, v.abs());
+                }
+                (ylo[r], yhi[r]) = bezier_hull(c, c);
             }
-            (zlo[q], zhi[q]) = hull(ylo, yhi);
+            (zlo[q], zhi[q]) = bezier_hull(ylo, yhi);
         }
-        let (lo, hi) = hull(zlo, zhi);
+        let (lo, hi) = bezier_hull(zlo, zhi);
         // `value` rounds its weights and lanes to f32: a few 1e-7 of the largest
         // coefficient it reads, widened tenfold.
         let slack = 1e-5 * largest;
@@ -220,32 +230,109 @@ impl BSpline {
     /// value and all three derivatives (the surface's gradient estimator calls this a few
     /// times per band cell).
     pub fn value_and_gradient(&self, w: [f64; 3]) -> (f64, [f64; 3]) {
-        let t = self.taps(w);
+        let (jx, wx, dx) = self.gradient_axis(0, w[0]);
+        let (jy, wy, dy) = self.gradient_axis(1, w[1]);
+        let (jz, wz, dz) = self.gradient_axis(2, w[2]);
         let [nx, ny, _] = self.dims;
-        let (mut v, mut gx, mut gy, mut gz) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let plane = nx * ny;
+        // Per x tap, in f32 lanes: Σ c·wy·wz (for the value and ∂x), Σ c·dy·wz (∂y) and
+        // Σ c·wy·dz (∂z); the lanes are then weighted by the x weights and summed in f64.
+        let (mut a, mut b, mut c) = ([0.0f32; 4], [0.0f32; 4], [0.0f32; 4]);
+        let consecutive = jx[3] == jx[0] + 3;
         for q in 0..4 {
-            let (kz, wz, dz) = (t[2].index[q], t[2].w[q] as f64, t[2].dw[q] as f64);
             for r in 0..4 {
-                let (ky, wy, dy) = (t[1].index[r], t[1].w[r] as f64, t[1].dw[r] as f64);
-                let row = &self.coefficients[(kz * ny + ky) * nx..];
-                // The four x taps in f32 lanes (a sum of four products loses ~1e-7 of the
-                // row's magnitude); the sixteen rows are combined in f64.
-                let c = t[0].index.map(|i| row[i]);
-                let mut lane = [0.0f32; 4];
-                let mut dlane = [0.0f32; 4];
+                let (fa, fb, fc) = (wz[q] * wy[r], wz[q] * dy[r], dz[q] * wy[r]);
+                let start = jz[q] * plane + jy[r] * nx;
+                let row = if consecutive {
+                    let row = &self.coefficients[start + jx[0]..start + jx[0] + 4];
+                    [row[0], row[1], row[2], row[3]]
+                } else {
+                    let row = &self.coefficients[start..];
+                    [row[jx[0]], row[jx[1]], row[jx[2]], row[jx[3]]]
+                };
                 for s in 0..4 {
-                    lane[s] = t[0].w[s] * c[s];
-                    dlane[s] = t[0].dw[s] * c[s];
+                    a[s] += fa * row[s];
+                    b[s] += fb * row[s];
+                    c[s] += fc * row[s];
                 }
-                let line = ((lane[0] + lane[1]) + (lane[2] + lane[3])) as f64;
-                let dline = ((dlane[0] + dlane[1]) + (dlane[2] + dlane[3])) as f64;
-                v += wz * wy * line;
-                gx += wz * wy * dline;
-                gy += wz * dy * line;
-                gz += dz * wy * line;
             }
         }
-        (v, [gx, gy, gz])
+        let dot = |w: [f32; 4], l: [f32; 4]| {
+            (w[0] as f64 * l[0] as f64 + w[1] as f64 * l[1] as f64)
+                + (w[2] as f64 * l[2] as f64 + w[3] as f64 * l[3] as f64)
+        };
+        (dot(wx, a), [dot(dx, a), dot(wx, b), dot(wx, c)])
+    }
+
+    /// The coefficient indices, value weights and world-unit derivative weights of world
+    /// coordinate `x` on axis `a`: `axis_tap`'s, without the cell.
+    #[inline]
+    fn gradient_axis(&self, a: usize, x: f64) -> ([usize; 4], [f32; 4], [f32; 4]) {
+        let u = x / self.spacing[a];
+        let n = self.dims[a];
+        let outside = u < 0.0 || u > (n - 1) as f64;
+        let scale = if outside { 0.0 } else { 1.0 / self.spacing[a] };
+        let (i, t) = locate(u, n);
+        let (w, d) = (weights(t), derivative_weights(t));
+        (
+            self.cell_indices(a, i),
+            [w[0] as f32, w[1] as f32, w[2] as f32, w[3] as f32],
+            [
+                (d[0] * scale) as f32,
+                (d[1] * scale) as f32,
+                (d[2] * scale) as f32,
+                (d[3] * scale) as f32,
+            ],
+        )
+    }
+}
+
+/// The value weights of fraction t, as f32.
+#[inline]
+fn weights_f32(t: f64) -> [f32; 4] {
+    let w = weights(t);
+    [w[0] as f32, w[1] as f32, w[2] as f32, w[3] as f32]
+}
+
+/// The range of a cubic segment whose B-spline coefficients lie in [lo_q, hi_q]: the
+/// extremes of its four Bézier coefficients (nonnegative combinations of c0..c3), which
+/// bound it (the convex hull property).
+#[inline]
+fn bezier_hull(lo: [f64; 4], hi: [f64; 4]) -> (f64, f64) {
+    const SIXTH: f64 = 1.0 / 6.0;
+    const THIRD: f64 = 1.0 / 3.0;
+    let bezier = |c: [f64; 4]| {
+        [
+            (c[0] + 4.0 * c[1] + c[2]) * SIXTH,
+            (2.0 * c[1] + c[2]) * THIRD,
+            (c[1] + 2.0 * c[2]) * THIRD,
+            (c[1] + 4.0 * c[2] + c[3]) * SIXTH,
+        ]
+    };
+    let (l, h) = (bezier(lo), bezier(hi));
+    (
+        lesser(lesser(l[0], l[1]), lesser(l[2], l[3])),
+        greater(greater(h[0], h[1]), greater(h[2], h[3])),
+    )
+}
+
+/// The smaller of two finite numbers, one instruction (`f64::min` also orders NaNs).
+#[inline]
+fn lesser(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// The larger of two finite numbers (see `lesser`).
+#[inline]
+fn greater(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
     }
 }
 
