@@ -26,78 +26,64 @@ pub struct Reconstruction {
     world_max: [f64; 3],
     /// The lattice's cube side (world units), the scale of the march and its tolerances.
     cube_side: f64,
-    /// Per group of the field's cells, an upper bound of the field, for the march to step
-    /// over points that cannot reach iso; made on the first march, shared by clones.
+    /// Per cell of the field, whether it stays below iso, for the march to step over points
+    /// that cannot reach it; made on the first march, shared by clones.
     ceilings: Arc<OnceLock<Option<Ceilings>>>,
 }
 
-/// Side of a group of cells that shares one ceiling, in cells: 1 bounds each cell's own
-/// polynomial, the tightest bound, at 4 bytes a cell (as much as the coefficients).
-const CEILING_GROUP: usize = 1;
-
-/// Upper bounds of a cell-bounded field per group of CEILING_GROUP³ cells, each computed
-/// the first time a march asks for it (a frame meets a thin shell of the cells, and many
-/// rays meet each of those), without a lock: two threads computing the same group store
-/// the same bits.
+/// Per cell of a cell-bounded field, whether its ceiling (the upper bound of its values)
+/// lies below iso, decided the first time a march asks about the cell (a frame meets a thin
+/// shell of the cells, and many rays meet each of those). Two bits a cell, sixteen cells
+/// to an atomic word, so the verdicts of a whole volume stay in cache; set without a lock
+/// by `fetch_or`: two threads deciding the same cell set the same bits.
 struct Ceilings {
-    groups: [usize; 3],
-    /// f32 bits of the bound (rounded up) plus one; 0: not computed yet.
-    bits: Vec<AtomicU32>,
+    cells: [usize; 3],
+    words: Vec<AtomicU32>,
 }
+
+/// A cell's two bits: decided, and (when decided) below iso.
+const DECIDED: u32 = 0b01;
+const BELOW: u32 = 0b10;
 
 impl Ceilings {
     fn new(field: &dyn CellBounded) -> Self {
-        let groups = field.cells().map(|n| n.div_ceil(CEILING_GROUP));
-        let count = groups.iter().product();
+        let cells = field.cells();
+        let count: usize = cells.iter().product();
         Ceilings {
-            groups,
-            bits: (0..count).map(|_| AtomicU32::new(0)).collect(),
+            cells,
+            words: (0..count.div_ceil(16)).map(|_| AtomicU32::new(0)).collect(),
         }
     }
 
     fn bytes(&self) -> usize {
-        self.bits.len() * std::mem::size_of::<AtomicU32>()
+        self.words.len() * std::mem::size_of::<AtomicU32>()
     }
 
-    /// Whether every value of `field` in the cell of x is below `level`.
+    /// The index of the cell of x.
     #[inline]
-    fn below(&self, field: &dyn CellBounded, x: [f64; 3], level: f64) -> bool {
-        let g = field.cell_of(x).map(|c| c / CEILING_GROUP);
-        let k = (g[2] * self.groups[1] + g[1]) * self.groups[0] + g[0];
-        let mut stored = self.bits[k].load(Ordering::Relaxed);
-        if stored == 0 {
-            stored = ceiling_bits(self.ceiling(field, g));
-            self.bits[k].store(stored, Ordering::Relaxed);
-        }
-        (f32::from_bits(stored - 1) as f64) < level
+    fn cell_index(&self, field: &dyn CellBounded, x: [f64; 3]) -> usize {
+        let c = field.cell_of(x);
+        (c[2] * self.cells[1] + c[1]) * self.cells[0] + c[0]
     }
 
-    /// The largest upper bound of the cells of group g.
-    fn ceiling(&self, field: &dyn CellBounded, g: [usize; 3]) -> f64 {
-        let cells = field.cells();
-        let span = |a: usize| g[a] * CEILING_GROUP..((g[a] + 1) * CEILING_GROUP).min(cells[a]);
-        let mut top = f64::NEG_INFINITY;
-        for z in span(2) {
-            for y in span(1) {
-                for x in span(0) {
-                    top = top.max(field.cell_range([x, y, z]).1);
-                }
-            }
+    /// Whether every value of `field` in cell k (`cell_index`) is below `iso`.
+    #[inline]
+    fn below(&self, field: &dyn CellBounded, k: usize, iso: f64) -> bool {
+        let (word, shift) = (&self.words[k / 16], 2 * (k % 16) as u32);
+        let mut bits = (word.load(Ordering::Relaxed) >> shift) & 0b11;
+        if bits & DECIDED == 0 {
+            let [nx, ny, _] = self.cells;
+            let cell = [k % nx, (k / nx) % ny, k / (nx * ny)];
+            bits = DECIDED
+                | if field.cell_range(cell).1 < iso {
+                    BELOW
+                } else {
+                    0
+                };
+            word.fetch_or(bits << shift, Ordering::Relaxed);
         }
-        top
+        bits & BELOW != 0
     }
-}
-
-/// The stored bits of a ceiling: as f32 rounded up (+∞ for NaN), plus one, so that 0 is
-/// free to mean "not computed" (no ceiling has the all-ones NaN bits).
-fn ceiling_bits(top: f64) -> u32 {
-    let mut c = top as f32;
-    if top.is_nan() {
-        c = f32::INFINITY;
-    } else if (c as f64) < top {
-        c = c.next_up();
-    }
-    c.to_bits() + 1
 }
 
 impl std::fmt::Debug for Reconstruction {
@@ -234,6 +220,9 @@ pub struct March<'r> {
     /// The last point marched and its value − iso (negative: outside the object; None
     /// when only its ceiling was looked at).
     last: Option<(f64, Option<f64>)>,
+    /// The cell of the last ceiling looked at and its verdict: the next points of the
+    /// march mostly lie in the same cell.
+    verdict: (usize, bool),
 }
 
 impl<'r> March<'r> {
@@ -261,6 +250,7 @@ impl<'r> March<'r> {
             step: MARCH_STEP * reconstruction.cube_side,
             starts_inside: t0 <= t_min && reconstruction.inside_box(at(origin, dir, t_min)),
             last: None,
+            verdict: (usize::MAX, false),
         })
     }
 
@@ -288,11 +278,15 @@ impl<'r> March<'r> {
 
     /// The value − iso at t, or None where the ceiling of its cell says it is below iso.
     #[inline]
-    fn excess_unless_below(&self, t: f64) -> Option<f64> {
+    fn excess_unless_below(&mut self, t: f64) -> Option<f64> {
         let r = self.reconstruction;
         let x = at(self.origin, self.dir, t);
         if let Some((field, ceilings)) = self.bounded {
-            if ceilings.below(field, x, r.iso) {
+            let k = ceilings.cell_index(field, x);
+            if k != self.verdict.0 {
+                self.verdict = (k, ceilings.below(field, k, r.iso));
+            }
+            if self.verdict.1 {
                 return None;
             }
         }
@@ -553,7 +547,8 @@ mod tests {
                 let mut t = t0 - 0.5;
                 while t < t1 + 0.5 {
                     marched += 1;
-                    skipped += ceilings.below(field, at(origin, dir, t), iso) as usize;
+                    let k = ceilings.cell_index(field, at(origin, dir, t));
+                    skipped += ceilings.below(field, k, iso) as usize;
                     t += 0.25;
                 }
                 // Stretches of random length with gaps between them, as a trace gives.

@@ -26,6 +26,8 @@ use super::{Cancel, CubicVolume, VolumeError};
 pub struct BSpline {
     dims: [usize; 3],
     spacing: [f64; 3],
+    /// 1 / spacing: `value` locates a point by a product, not a division.
+    per_spacing: [f64; 3],
     coefficients: Vec<f32>,
 }
 
@@ -76,6 +78,7 @@ impl BSpline {
         Ok(BSpline {
             dims: volume.dims,
             spacing: volume.spacing,
+            per_spacing: volume.spacing.map(|s| 1.0 / s),
             coefficients,
         })
     }
@@ -111,7 +114,7 @@ impl BSpline {
     /// the one place `value` and `cell_of` locate a point, so they agree on its cell.
     #[inline]
     fn locate_axis(&self, a: usize, x: f64) -> (i64, f64) {
-        locate(x / self.spacing[a], self.dims[a])
+        locate(x * self.per_spacing[a], self.dims[a])
     }
 
     /// The four coefficient indices (mirrored at the box's faces) of cell i on axis `a`.
@@ -265,13 +268,13 @@ impl BSpline {
     }
 
     /// The coefficient indices, value weights and world-unit derivative weights of world
-    /// coordinate `x` on axis `a`: `axis_tap`'s, without the cell.
+    /// coordinate `x` on axis `a`: `axis_tap`'s without the cell, located as `value` locates.
     #[inline]
     fn gradient_axis(&self, a: usize, x: f64) -> ([usize; 4], [f32; 4], [f32; 4]) {
-        let u = x / self.spacing[a];
+        let u = x * self.per_spacing[a];
         let n = self.dims[a];
         let outside = u < 0.0 || u > (n - 1) as f64;
-        let scale = if outside { 0.0 } else { 1.0 / self.spacing[a] };
+        let scale = if outside { 0.0 } else { self.per_spacing[a] };
         let (i, t) = locate(u, n);
         let (w, d) = (weights(t), derivative_weights(t));
         (
