@@ -143,9 +143,9 @@ impl BSpline {
         let mut lanes = [0.0f32; 4];
         if let Some(base) = self.interior_base([ix, iy, iz]) {
             // No folding: every row is four consecutive coefficients, one vector.
-            for q in 0..4 {
-                for r in 0..4 {
-                    let f = wz[q] * wy[r];
+            for (q, &fz) in wz.iter().enumerate() {
+                for (r, &fy) in wy.iter().enumerate() {
+                    let f = fz * fy;
                     let start = base + q * plane + r * nx;
                     let row = &self.coefficients[start..start + 4];
                     for s in 0..4 {
