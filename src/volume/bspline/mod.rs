@@ -28,6 +28,8 @@ use super::{Cancel, CubicVolume, VolumeError};
 pub struct BSpline {
     dims: [usize; 3],
     spacing: [f64; 3],
+    /// 1 / spacing: `value` locates a point by a product, not a division.
+    per_spacing: [f64; 3],
     coefficients: Vec<f32>,
 }
 
@@ -78,6 +80,7 @@ impl BSpline {
         Ok(BSpline {
             dims: volume.dims,
             spacing: volume.spacing,
+            per_spacing: volume.spacing.map(|s| 1.0 / s),
             coefficients,
         })
     }
@@ -109,44 +112,122 @@ impl BSpline {
         Tap::new(u, self.dims[a], scale)
     }
 
-    fn taps(&self, w: [f64; 3]) -> [Tap; 3] {
-        [0, 1, 2].map(|a| self.axis_tap(a, w[a]))
+    /// The cell i and fraction t of world coordinate `x` on axis `a`, clamped to the box:
+    /// the one place `value` and `cell_of` locate a point, so they agree on its cell.
+    #[inline]
+    fn locate_axis(&self, a: usize, x: f64) -> (i64, f64) {
+        locate(x * self.per_spacing[a], self.dims[a])
     }
 
-    /// The four coefficient indices and value weights of world coordinate `x` on axis `a`,
-    /// clamped to the box: `axis_tap` without the derivative weights, which the march's
-    /// value-only evaluations never read.
+    /// The four coefficient indices (mirrored at the box's faces) of cell i on axis `a`.
     #[inline]
-    fn value_tap(&self, a: usize, x: f64) -> ([usize; 4], [f32; 4]) {
+    fn cell_indices(&self, a: usize, i: i64) -> [usize; 4] {
         let n = self.dims[a];
-        let (i, t) = locate(x / self.spacing[a], n);
-        let index = if i >= 1 && i + 2 < n as i64 {
+        if i >= 1 && i + 2 < n as i64 {
             let i = i as usize;
             [i - 1, i, i + 1, i + 2]
         } else {
             [0, 1, 2, 3].map(|q| mirror(i - 1 + q as i64, n))
-        };
-        (index, weights(t).map(|x| x as f32))
+        }
     }
 
     /// The spline's value at world position `w`; NaN for a NaN position. Σ over the 4×4×4
-    /// neighbourhood of c · wx·wy·wz, in f64.
+    /// neighbourhood of c · wx·wy·wz: each row of four x taps in f32 lanes weighted by
+    /// wy·wz (the march evaluates this a dozen times a ray), the four lanes summed in f64;
+    /// it agrees with the exact spline to ~1e-6 of the largest coefficient it reads.
     pub fn value(&self, w: [f64; 3]) -> f64 {
-        let [(ix, wx), (iy, wy), (iz, wz)] = [0, 1, 2].map(|a| self.value_tap(a, w[a]));
+        let (ix, tx) = self.locate_axis(0, w[0]);
+        let (iy, ty) = self.locate_axis(1, w[1]);
+        let (iz, tz) = self.locate_axis(2, w[2]);
+        let (wx, wy, wz) = (weights_f32(tx), weights_f32(ty), weights_f32(tz));
         let [nx, ny, _] = self.dims;
-        let mut total = 0.0;
-        for (kz, &fz) in iz.iter().zip(&wz) {
-            for (ky, &fy) in iy.iter().zip(&wy) {
-                let row = &self.coefficients[(kz * ny + ky) * nx..];
-                let line: f64 = ix
-                    .iter()
-                    .zip(&wx)
-                    .map(|(&kx, &fx)| fx as f64 * row[kx] as f64)
-                    .sum();
-                total += fz as f64 * fy as f64 * line;
+        let plane = nx * ny;
+        let mut lanes = [0.0f32; 4];
+        if let Some(base) = self.interior_base([ix, iy, iz]) {
+            // No folding: every row is four consecutive coefficients, one vector.
+            for (q, &fz) in wz.iter().enumerate() {
+                for (r, &fy) in wy.iter().enumerate() {
+                    let f = fz * fy;
+                    let start = base + q * plane + r * nx;
+                    let row = &self.coefficients[start..start + 4];
+                    for s in 0..4 {
+                        lanes[s] += f * row[s];
+                    }
+                }
+            }
+        } else {
+            let jx = self.cell_indices(0, ix);
+            let jy = self.cell_indices(1, iy);
+            let jz = self.cell_indices(2, iz);
+            for q in 0..4 {
+                for r in 0..4 {
+                    let f = wz[q] * wy[r];
+                    let row = &self.coefficients[jz[q] * plane + jy[r] * nx..];
+                    let c = [row[jx[0]], row[jx[1]], row[jx[2]], row[jx[3]]];
+                    for s in 0..4 {
+                        lanes[s] += f * c[s];
+                    }
+                }
             }
         }
-        total
+        (wx[0] as f64 * lanes[0] as f64 + wx[1] as f64 * lanes[1] as f64)
+            + (wx[2] as f64 * lanes[2] as f64 + wx[3] as f64 * lanes[3] as f64)
+    }
+
+    /// The index of the first coefficient cell i reads when no axis folds at the faces
+    /// (1 ≤ i and i + 2 < n on each axis), None otherwise.
+    #[inline]
+    fn interior_base(&self, i: [i64; 3]) -> Option<usize> {
+        let [nx, ny, nz] = self.dims.map(|n| n as i64);
+        let inside = |i: i64, n: i64| i >= 1 && i + 2 < n;
+        (inside(i[0], nx) && inside(i[1], ny) && inside(i[2], nz))
+            .then(|| (((i[2] - 1) * ny + (i[1] - 1)) * nx + (i[0] - 1)) as usize)
+    }
+
+    /// The cells of the spline's box: on each (an interval between two samples per axis,
+    /// or the single sample of a one-sample axis) it is one tensor cubic polynomial.
+    pub fn cells(&self) -> [usize; 3] {
+        self.dims.map(|n| n.saturating_sub(1).max(1))
+    }
+
+    /// The cell whose polynomial `value` evaluates at world position `w` (clamped to the
+    /// box as `value` clamps it; a NaN coordinate gives cell 0 on its axis).
+    #[inline]
+    pub fn cell_of(&self, w: [f64; 3]) -> [usize; 3] {
+        [
+            self.locate_axis(0, w[0]).0 as usize,
+            self.locate_axis(1, w[1]).0 as usize,
+            self.locate_axis(2, w[2]).0 as usize,
+        ]
+    }
+
+    /// A lower and an upper bound of every value `value` returns in `cell` (`cells`): the
+    /// extremes of the polynomial's Bézier coefficients on the cell (the convex hull
+    /// property), bounded separably per axis, widened by the evaluation's rounding.
+    pub fn cell_range(&self, cell: [usize; 3]) -> (f64, f64) {
+        let jx = self.cell_indices(0, cell[0] as i64);
+        let jy = self.cell_indices(1, cell[1] as i64);
+        let jz = self.cell_indices(2, cell[2] as i64);
+        let [nx, ny, _] = self.dims;
+        let mut largest = 0.0f64;
+        let (mut zlo, mut zhi) = ([0.0; 4], [0.0; 4]);
+        for q in 0..4 {
+            let (mut ylo, mut yhi) = ([0.0; 4], [0.0; 4]);
+            for r in 0..4 {
+                let row = &self.coefficients[(jz[q] * ny + jy[r]) * nx..];
+                let c = [row[jx[0]], row[jx[1]], row[jx[2]], row[jx[3]]].map(f64::from);
+                for v in c {
+                    largest = greater(largest, v.abs());
+                }
+                (ylo[r], yhi[r]) = bezier_hull(c, c);
+            }
+            (zlo[q], zhi[q]) = bezier_hull(ylo, yhi);
+        }
+        let (lo, hi) = bezier_hull(zlo, zhi);
+        // `value` rounds its weights and lanes to f32: a few 1e-7 of the largest
+        // coefficient it reads, widened tenfold.
+        let slack = 1e-5 * largest;
+        (lo - slack, hi + slack)
     }
 
     /// Value and gradient (world units: d/dx of the world coordinate) at world position `w`.
@@ -154,32 +235,109 @@ impl BSpline {
     /// value and all three derivatives (the surface's gradient estimator calls this a few
     /// times per band cell).
     pub fn value_and_gradient(&self, w: [f64; 3]) -> (f64, [f64; 3]) {
-        let t = self.taps(w);
+        let (jx, wx, dx) = self.gradient_axis(0, w[0]);
+        let (jy, wy, dy) = self.gradient_axis(1, w[1]);
+        let (jz, wz, dz) = self.gradient_axis(2, w[2]);
         let [nx, ny, _] = self.dims;
-        let (mut v, mut gx, mut gy, mut gz) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let plane = nx * ny;
+        // Per x tap, in f32 lanes: Σ c·wy·wz (for the value and ∂x), Σ c·dy·wz (∂y) and
+        // Σ c·wy·dz (∂z); the lanes are then weighted by the x weights and summed in f64.
+        let (mut a, mut b, mut c) = ([0.0f32; 4], [0.0f32; 4], [0.0f32; 4]);
+        let consecutive = jx[3] == jx[0] + 3;
         for q in 0..4 {
-            let (kz, wz, dz) = (t[2].index[q], t[2].w[q] as f64, t[2].dw[q] as f64);
             for r in 0..4 {
-                let (ky, wy, dy) = (t[1].index[r], t[1].w[r] as f64, t[1].dw[r] as f64);
-                let row = &self.coefficients[(kz * ny + ky) * nx..];
-                // The four x taps in f32 lanes (a sum of four products loses ~1e-7 of the
-                // row's magnitude); the sixteen rows are combined in f64.
-                let c = t[0].index.map(|i| row[i]);
-                let mut lane = [0.0f32; 4];
-                let mut dlane = [0.0f32; 4];
+                let (fa, fb, fc) = (wz[q] * wy[r], wz[q] * dy[r], dz[q] * wy[r]);
+                let start = jz[q] * plane + jy[r] * nx;
+                let row = if consecutive {
+                    let row = &self.coefficients[start + jx[0]..start + jx[0] + 4];
+                    [row[0], row[1], row[2], row[3]]
+                } else {
+                    let row = &self.coefficients[start..];
+                    [row[jx[0]], row[jx[1]], row[jx[2]], row[jx[3]]]
+                };
                 for s in 0..4 {
-                    lane[s] = t[0].w[s] * c[s];
-                    dlane[s] = t[0].dw[s] * c[s];
+                    a[s] += fa * row[s];
+                    b[s] += fb * row[s];
+                    c[s] += fc * row[s];
                 }
-                let line = ((lane[0] + lane[1]) + (lane[2] + lane[3])) as f64;
-                let dline = ((dlane[0] + dlane[1]) + (dlane[2] + dlane[3])) as f64;
-                v += wz * wy * line;
-                gx += wz * wy * dline;
-                gy += wz * dy * line;
-                gz += dz * wy * line;
             }
         }
-        (v, [gx, gy, gz])
+        let dot = |w: [f32; 4], l: [f32; 4]| {
+            (w[0] as f64 * l[0] as f64 + w[1] as f64 * l[1] as f64)
+                + (w[2] as f64 * l[2] as f64 + w[3] as f64 * l[3] as f64)
+        };
+        (dot(wx, a), [dot(dx, a), dot(wx, b), dot(wx, c)])
+    }
+
+    /// The coefficient indices, value weights and world-unit derivative weights of world
+    /// coordinate `x` on axis `a`: `axis_tap`'s without the cell, located as `value` locates.
+    #[inline]
+    fn gradient_axis(&self, a: usize, x: f64) -> ([usize; 4], [f32; 4], [f32; 4]) {
+        let u = x * self.per_spacing[a];
+        let n = self.dims[a];
+        let outside = u < 0.0 || u > (n - 1) as f64;
+        let scale = if outside { 0.0 } else { self.per_spacing[a] };
+        let (i, t) = locate(u, n);
+        let (w, d) = (weights(t), derivative_weights(t));
+        (
+            self.cell_indices(a, i),
+            [w[0] as f32, w[1] as f32, w[2] as f32, w[3] as f32],
+            [
+                (d[0] * scale) as f32,
+                (d[1] * scale) as f32,
+                (d[2] * scale) as f32,
+                (d[3] * scale) as f32,
+            ],
+        )
+    }
+}
+
+/// The value weights of fraction t, as f32.
+#[inline]
+fn weights_f32(t: f64) -> [f32; 4] {
+    let w = weights(t);
+    [w[0] as f32, w[1] as f32, w[2] as f32, w[3] as f32]
+}
+
+/// The range of a cubic segment whose B-spline coefficients lie in [lo_q, hi_q]: the
+/// extremes of its four Bézier coefficients (nonnegative combinations of c0..c3), which
+/// bound it (the convex hull property).
+#[inline]
+fn bezier_hull(lo: [f64; 4], hi: [f64; 4]) -> (f64, f64) {
+    const SIXTH: f64 = 1.0 / 6.0;
+    const THIRD: f64 = 1.0 / 3.0;
+    let bezier = |c: [f64; 4]| {
+        [
+            (c[0] + 4.0 * c[1] + c[2]) * SIXTH,
+            (2.0 * c[1] + c[2]) * THIRD,
+            (c[1] + 2.0 * c[2]) * THIRD,
+            (c[1] + 4.0 * c[2] + c[3]) * SIXTH,
+        ]
+    };
+    let (l, h) = (bezier(lo), bezier(hi));
+    (
+        lesser(lesser(l[0], l[1]), lesser(l[2], l[3])),
+        greater(greater(h[0], h[1]), greater(h[2], h[3])),
+    )
+}
+
+/// The smaller of two finite numbers, one instruction (`f64::min` also orders NaNs).
+#[inline]
+fn lesser(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// The larger of two finite numbers (see `lesser`).
+#[inline]
+fn greater(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
     }
 }
 
@@ -260,6 +418,51 @@ mod tests {
         assert_eq!(g_out[0], 0.0);
         assert_eq!(g_in[1], g_out[1]);
         assert!(s.value([f64::NAN, 0.0, 0.0]).is_nan());
+    }
+
+    #[test]
+    fn cell_ranges_bound_every_value_in_their_cells() {
+        let dims = [7, 6, 5];
+        let spacing = [0.5, 1.0, 2.0];
+        let v = volume(dims, spacing, |w| {
+            ((w[0] * 3.1 + w[1] * 1.7 + w[2]).sin() * 50.0).round()
+        });
+        let s = BSpline::interpolate(&v).unwrap();
+        assert_eq!(s.cells(), [6, 5, 4]);
+        let mut tightest = f64::INFINITY;
+        for k in 0..4 {
+            for j in 0..5 {
+                for i in 0..6 {
+                    let (lo, hi) = s.cell_range([i, j, k]);
+                    let (mut vmin, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY);
+                    for q in 0..125 {
+                        // Five points per axis, both faces of the cell included.
+                        let f = [q % 5, (q / 5) % 5, q / 25].map(|d| d as f64 / 4.0);
+                        let w = [i, j, k].map(|c| c as f64);
+                        let x = [0, 1, 2].map(|a| (w[a] + f[a]) * spacing[a]);
+                        let inner = f.iter().all(|&f| f < 1.0);
+                        assert!(!inner || s.cell_of(x) == [i, j, k], "{x:?}");
+                        // A point on a far face belongs to the next cell as well.
+                        let (lo, hi) = if inner {
+                            (lo, hi)
+                        } else {
+                            s.cell_range(s.cell_of(x))
+                        };
+                        let value = s.value(x);
+                        assert!(lo <= value && value <= hi, "{lo} {value} {hi}");
+                        (vmin, vmax) = (vmin.min(value), vmax.max(value));
+                    }
+                    tightest = tightest.min((hi - lo) / (vmax - vmin).max(1e-9));
+                }
+            }
+        }
+        // The hull is a bound, not the whole range of the coefficients.
+        assert!(tightest < 3.0, "{tightest}");
+        // Outside the box a point lies in the nearest cell, whose range holds its value.
+        let far = [-4.0, 2.5, 30.0];
+        let (lo, hi) = s.cell_range(s.cell_of(far));
+        assert_eq!(s.cell_of(far), [0, 2, 3]);
+        assert!(lo <= s.value(far) && s.value(far) <= hi);
     }
 
     #[test]
