@@ -8,6 +8,7 @@ use std::sync::Arc;
 
 use latticeray::job::pipeline::{
     build_surface, build_surface_on_sides, lattice_volume, render_options, spline_on_lattice,
+    OnLattice,
 };
 use latticeray::job::{load_volume, Scene, VolumeInput};
 use latticeray::render::raycast::render;
@@ -30,32 +31,36 @@ fn rippled_blob() -> CubicVolume {
     CubicVolume::new([n; 3], [1.0; 3], data)
 }
 
+/// The blob's scene on a lattice, 96² with depth and normal.
+fn blob_scene(kind: &str, density: f64) -> Scene {
+    Scene::from_json(
+        &json!({
+            "volume": {"synthetic": {"kind": "sphere", "size": [40, 40, 40]}},
+            "lattice": {"kind": kind, "density": density},
+            "iso": 0.5,
+            "camera": {"eye": [90, -60, 70], "target": [19.5, 19.5, 19.5], "fov_deg": 30},
+            "image": {"width": 96, "height": 96},
+            "outputs": ["color", "depth", "normal"]
+        })
+        .to_string(),
+    )
+    .unwrap()
+}
+
+/// The input resampled whole onto the scene's lattice, and the job's surface of it.
+fn resampled_surface(input: &VolumeInput, scene: &Scene) -> (OnLattice, Surface) {
+    let on = lattice_volume(input, scene, Cancel::NEVER).unwrap();
+    let surface =
+        build_surface(input, &on.volume, on.spline.as_ref(), scene, Cancel::NEVER).unwrap();
+    (on, surface)
+}
+
 #[test]
 fn coefficients_left_for_first_use_render_the_same_frame() {
     let cubic = Arc::new(rippled_blob());
     for kind in ["bcc", "fcc"] {
-        let scene = Scene::from_json(
-            &json!({
-                "volume": {"synthetic": {"kind": "sphere", "size": [40, 40, 40]}},
-                "lattice": {"kind": kind, "density": 1},
-                "iso": 0.5,
-                "camera": {"eye": [90, -60, 70], "target": [19.5, 19.5, 19.5], "fov_deg": 30},
-                "image": {"width": 96, "height": 96},
-                "outputs": ["color", "depth", "normal"]
-            })
-            .to_string(),
-        )
-        .unwrap();
-        let input = VolumeInput::Cubic(cubic.clone());
-        let on = lattice_volume(&input, &scene, Cancel::NEVER).unwrap();
-        let lazy = build_surface(
-            &input,
-            &on.volume,
-            on.spline.as_ref(),
-            &scene,
-            Cancel::NEVER,
-        )
-        .unwrap();
+        let (scene, input) = (blob_scene(kind, 1.0), VolumeInput::Cubic(cubic.clone()));
+        let (on, lazy) = resampled_surface(&input, &scene);
         assert!(!lazy.has_coefficients(), "{kind}");
 
         let spline = Arc::new(BSpline::interpolate(&cubic).unwrap());
@@ -116,28 +121,8 @@ fn coefficients_left_for_first_use_render_the_same_frame() {
 fn a_thresholded_input_renders_the_frame_of_the_whole_resampling() {
     let cubic = Arc::new(rippled_blob());
     for (kind, density) in [("bcc", 1.0), ("fcc", 2.0), ("cc", 1.5)] {
-        let scene = Scene::from_json(
-            &json!({
-                "volume": {"synthetic": {"kind": "sphere", "size": [40, 40, 40]}},
-                "lattice": {"kind": kind, "density": density},
-                "iso": 0.5,
-                "camera": {"eye": [90, -60, 70], "target": [19.5, 19.5, 19.5], "fov_deg": 30},
-                "image": {"width": 96, "height": 96},
-                "outputs": ["color", "depth", "normal"]
-            })
-            .to_string(),
-        )
-        .unwrap();
-        let input = VolumeInput::Cubic(cubic.clone());
-        let on = lattice_volume(&input, &scene, Cancel::NEVER).unwrap();
-        let whole = build_surface(
-            &input,
-            &on.volume,
-            on.spline.as_ref(),
-            &scene,
-            Cancel::NEVER,
-        )
-        .unwrap();
+        let (scene, input) = (blob_scene(kind, density), VolumeInput::Cubic(cubic.clone()));
+        let (_, whole) = resampled_surface(&input, &scene);
         let (placement, spline) = spline_on_lattice(&cubic, &scene, Cancel::NEVER)
             .unwrap()
             .expect("not the input grid");
