@@ -219,7 +219,8 @@ def main():
                   f"{med(vtk_wall):10.2f} {max(r['rss']):9.0f} {max(vtk_rss):10.0f} "
                   f"{os.path.getsize(raw) / 2**20:8.0f}  {stage_text}", flush=True)
             print(f"               latticeray {i} totals {sorted(round(x) for x in r['total'])}")
-        print(f"               VTK {sorted(round(x) for x in vtk)}")
+        if not args.no_vtk:
+            print(f"               VTK {sorted(round(x) for x in vtk)}")
     return 0
 
 
