@@ -38,6 +38,16 @@ pub fn mirror(j: i64, n: usize) -> usize {
         return 0;
     }
     let last = n as i64 - 1;
+    // A tap of a cell folds at most once: no division for it.
+    if (-last..=2 * last).contains(&j) {
+        return (if j < 0 {
+            -j
+        } else if j <= last {
+            j
+        } else {
+            2 * last - j
+        }) as usize;
+    }
     let r = j.rem_euclid(2 * last);
     (if r <= last { r } else { 2 * last - r }) as usize
 }

@@ -12,11 +12,13 @@
 //! gradient stay continuous across the faces.
 
 mod blocks;
+mod ceilings;
 mod kernel;
 mod prefilter;
 mod separable;
 
 pub use blocks::{evaluate_product_box, BlockRanges, BlockSide, BoxScratch, BLOCK_CELLS};
+pub use ceilings::CellsBelow;
 pub use kernel::{derivative_weights, locate, mirror, weights, Tap};
 pub use prefilter::POLE;
 pub use separable::{evaluate_product_grid, ProductGrid};
