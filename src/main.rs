@@ -11,6 +11,10 @@ use latticeray::lattice::{trace_segment, Lattice, LatticeKind, Tracer};
 use latticeray::render::write_atomic;
 use latticeray::stress::Suite;
 
+/// Large buffers on huge pages: a job's fresh memory costs far fewer page faults.
+#[global_allocator]
+static ALLOCATOR: latticeray::memory::HugePageAlloc = latticeray::memory::HugePageAlloc;
+
 #[derive(Parser)]
 #[command(
     name = "latticeray",
