@@ -5,11 +5,11 @@
 //! reconstruction's gradient as the normal. So hits and normals keep the detail of the
 //! samples, which models fitted over two cube sides smooth away.
 
-use std::sync::Arc;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::{Arc, OnceLock};
 
 use crate::geometry::{at, dot, length, scale};
 use crate::lattice::clip_ray_to_box;
-use crate::volume::bspline::CellsBelow;
 use crate::volume::{CellBounded, ScalarField};
 
 /// A refinement has converged when a step moves the point less than this many cube sides.
@@ -27,8 +27,63 @@ pub struct Reconstruction {
     /// The lattice's cube side (world units), the scale of the march and its tolerances.
     cube_side: f64,
     /// Per cell of the field, whether it stays below iso, for the march to step over points
-    /// that cannot reach it (None when the field has no cells to bound); shared by clones.
-    below: Option<Arc<CellsBelow>>,
+    /// that cannot reach it; made on the first march, shared by clones.
+    ceilings: Arc<OnceLock<Option<Ceilings>>>,
+}
+
+/// Per cell of a cell-bounded field, whether its ceiling (the upper bound of its values)
+/// lies below iso, decided the first time a march asks about the cell (a frame meets a thin
+/// shell of the cells, and many rays meet each of those). Two bits a cell, sixteen cells
+/// to an atomic word, so the verdicts of a whole volume stay in cache; set without a lock
+/// by `fetch_or`: two threads deciding the same cell set the same bits.
+struct Ceilings {
+    cells: [usize; 3],
+    words: Vec<AtomicU32>,
+}
+
+/// A cell's two bits: decided, and (when decided) below iso.
+const DECIDED: u32 = 0b01;
+const BELOW: u32 = 0b10;
+
+impl Ceilings {
+    fn new(field: &dyn CellBounded) -> Self {
+        let cells = field.cells();
+        let count: usize = cells.iter().product();
+        Ceilings {
+            cells,
+            words: (0..count.div_ceil(16)).map(|_| AtomicU32::new(0)).collect(),
+        }
+    }
+
+    fn bytes(&self) -> usize {
+        self.words.len() * std::mem::size_of::<AtomicU32>()
+    }
+
+    /// The index of the cell of x.
+    #[inline]
+    fn cell_index(&self, field: &dyn CellBounded, x: [f64; 3]) -> usize {
+        let c = field.cell_of(x);
+        (c[2] * self.cells[1] + c[1]) * self.cells[0] + c[0]
+    }
+
+    /// Whether every value of `field` in cell k (`cell_index`) is below `iso`.
+    #[inline]
+    fn below(&self, field: &dyn CellBounded, k: usize, iso: f64) -> bool {
+        let (word, shift) = (&self.words[k / 16], 2 * (k % 16) as u32);
+        let mut bits = (word.load(Ordering::Relaxed) >> shift) & 0b11;
+        if bits & DECIDED == 0 {
+            let [nx, ny, _] = self.cells;
+            let cell = [k % nx, (k / nx) % ny, k / (nx * ny)];
+            bits = DECIDED
+                | if field.cell_ceiling(cell) < iso {
+                    BELOW
+                } else {
+                    0
+                };
+            word.fetch_or(bits << shift, Ordering::Relaxed);
+        }
+        bits & BELOW != 0
+    }
 }
 
 impl std::fmt::Debug for Reconstruction {
@@ -49,16 +104,20 @@ pub struct Crossing {
 
 impl Reconstruction {
     pub fn new(field: Arc<dyn ScalarField>, iso: f64, world_max: [f64; 3], cube_side: f64) -> Self {
-        let below = field
-            .cell_bounded()
-            .map(|cells| Arc::new(cells.cells_below(iso)));
         Reconstruction {
             field,
             iso,
             world_max,
             cube_side,
-            below,
+            ceilings: Arc::new(OnceLock::new()),
         }
+    }
+
+    /// The field's ceilings, made on first use; None when the field has no cells to bound.
+    fn ceilings(&self) -> Option<&Ceilings> {
+        self.ceilings
+            .get_or_init(|| self.field.cell_bounded().map(Ceilings::new))
+            .as_ref()
     }
 
     /// The field the hits are marched on.
@@ -76,9 +135,10 @@ impl Reconstruction {
         self.world_max
     }
 
-    /// Bytes of the field's coefficients and of its cells' verdicts.
+    /// Bytes of the field's coefficients and of its ceilings once they are made.
     pub fn bytes(&self) -> usize {
-        self.field.bytes() + self.below.as_ref().map_or(0, |b| b.bytes())
+        let ceilings = self.ceilings.get().and_then(Option::as_ref);
+        self.field.bytes() + ceilings.map_or(0, Ceilings::bytes)
     }
 
     fn inside_box(&self, x: [f64; 3]) -> bool {
@@ -148,8 +208,8 @@ const MAX_REFINE: usize = 40;
 /// out to bracket a crossing, so the march finds what evaluating every point would.
 pub struct March<'r> {
     reconstruction: &'r Reconstruction,
-    /// The field's cells and which of them stay below iso, when it has them.
-    bounded: Option<(&'r dyn CellBounded, &'r CellsBelow)>,
+    /// The field's cells and their ceilings, when it has them.
+    bounded: Option<(&'r dyn CellBounded, &'r Ceilings)>,
     origin: [f64; 3],
     dir: [f64; 3],
     /// The ray's span inside the box (and the query's interval).
@@ -160,6 +220,9 @@ pub struct March<'r> {
     /// The last point marched and its value − iso (negative: outside the object; None
     /// when only its ceiling was looked at).
     last: Option<(f64, Option<f64>)>,
+    /// The cell of the last ceiling looked at and its verdict: the next points of the
+    /// march mostly lie in the same cell.
+    verdict: (usize, bool),
 }
 
 impl<'r> March<'r> {
@@ -177,7 +240,7 @@ impl<'r> March<'r> {
         let bounded = reconstruction
             .field
             .cell_bounded()
-            .zip(reconstruction.below.as_deref());
+            .zip(reconstruction.ceilings());
         (t0 <= t1).then(|| March {
             reconstruction,
             bounded,
@@ -187,6 +250,7 @@ impl<'r> March<'r> {
             step: MARCH_STEP * reconstruction.cube_side,
             starts_inside: t0 <= t_min && reconstruction.inside_box(at(origin, dir, t_min)),
             last: None,
+            verdict: (usize::MAX, false),
         })
     }
 
@@ -217,8 +281,12 @@ impl<'r> March<'r> {
     fn excess_unless_below(&mut self, t: f64) -> Option<f64> {
         let r = self.reconstruction;
         let x = at(self.origin, self.dir, t);
-        if let Some((field, below)) = self.bounded {
-            if below.below(field.cell_of(x)) {
+        if let Some((field, ceilings)) = self.bounded {
+            let k = ceilings.cell_index(field, x);
+            if k != self.verdict.0 {
+                self.verdict = (k, ceilings.below(field, k, r.iso));
+            }
+            if self.verdict.1 {
                 return None;
             }
         }
@@ -479,7 +547,8 @@ mod tests {
                 let mut t = t0 - 0.5;
                 while t < t1 + 0.5 {
                     marched += 1;
-                    skipped += ceilings.below(field.cell_of(at(origin, dir, t))) as usize;
+                    let k = ceilings.cell_index(field, at(origin, dir, t));
+                    skipped += ceilings.below(field, k, iso) as usize;
                     t += 0.25;
                 }
                 // Stretches of random length with gaps between them, as a trace gives.

@@ -30,8 +30,8 @@ pub trait CellBounded: Send + Sync {
     /// cell whose polynomial `ScalarField::value` evaluates there.
     fn cell_of(&self, x: [f64; 3]) -> [usize; 3];
 
-    /// The cells in which every value `ScalarField::value` returns is below `iso`.
-    fn cells_below(&self, iso: f64) -> super::bspline::CellsBelow;
+    /// An upper bound of every value `ScalarField::value` returns in `cell`.
+    fn cell_ceiling(&self, cell: [usize; 3]) -> f64;
 }
 
 /// An analytic synthetic field seen as a `ScalarField`.
@@ -75,8 +75,8 @@ impl CellBounded for super::bspline::BSpline {
         super::bspline::BSpline::cell_of(self, x)
     }
 
-    fn cells_below(&self, iso: f64) -> super::bspline::CellsBelow {
-        super::bspline::CellsBelow::of(self, iso)
+    fn cell_ceiling(&self, cell: [usize; 3]) -> f64 {
+        super::bspline::BSpline::cell_ceiling(self, cell)
     }
 }
 

@@ -30,6 +30,23 @@ pub fn derivative_weights(t: f64) -> [f64; 4] {
     ]
 }
 
+/// The greatest Bézier coefficient of cubic segments (one a lane) whose B-spline
+/// coefficients are at most c: the Bézier coefficients are non-negative combinations of
+/// them, and bound the segment (the convex hull property).
+#[inline(always)]
+pub fn bezier_max<const N: usize>(c: [&[f32; N]; 4]) -> [f32; N] {
+    const SIXTH: f32 = 1.0 / 6.0;
+    const THIRD: f32 = 1.0 / 3.0;
+    let greater = |a: f32, b: f32| if a > b { a } else { b };
+    std::array::from_fn(|i| {
+        let b0 = (c[0][i] + 4.0 * c[1][i] + c[2][i]) * SIXTH;
+        let b1 = (2.0 * c[1][i] + c[2][i]) * THIRD;
+        let b2 = (c[1][i] + 2.0 * c[2][i]) * THIRD;
+        let b3 = (c[1][i] + 4.0 * c[2][i] + c[3][i]) * SIXTH;
+        greater(greater(b0, b1), greater(b2, b3))
+    })
+}
+
 /// Index j of the mirror-symmetric extension (c[−j] = c[j], c[n−1+j] = c[n−1−j], period
 /// 2n−2) of a line of n ≥ 1 coefficients, folded back into [0, n).
 #[inline]

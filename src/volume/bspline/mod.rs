@@ -12,13 +12,12 @@
 //! gradient stay continuous across the faces.
 
 mod blocks;
-mod ceilings;
 mod kernel;
 mod prefilter;
 mod separable;
 
 pub use blocks::{evaluate_product_box, BlockRanges, BlockSide, BoxScratch, BLOCK_CELLS};
-pub use ceilings::CellsBelow;
+use kernel::bezier_max;
 pub use kernel::{derivative_weights, locate, mirror, weights, Tap};
 pub use prefilter::POLE;
 pub use separable::{evaluate_product_grid, ProductGrid};
@@ -203,33 +202,36 @@ impl BSpline {
         ]
     }
 
-    /// A lower and an upper bound of every value `value` returns in `cell` (`cells`): the
-    /// extremes of the polynomial's Bézier coefficients on the cell (the convex hull
-    /// property), bounded separably per axis, widened by the evaluation's rounding.
-    pub fn cell_range(&self, cell: [usize; 3]) -> (f64, f64) {
+    /// An upper bound of every value `value` returns in `cell` (`cells`): the greatest of
+    /// the polynomial's Bézier coefficients on the cell (the convex hull property),
+    /// bounded separably, along z and y in lanes of the four x taps and then along x,
+    /// widened by the rounding of `value` and of these f32 sums.
+    pub fn cell_ceiling(&self, cell: [usize; 3]) -> f64 {
         let jx = self.cell_indices(0, cell[0] as i64);
         let jy = self.cell_indices(1, cell[1] as i64);
         let jz = self.cell_indices(2, cell[2] as i64);
         let [nx, ny, _] = self.dims;
-        let mut largest = 0.0f64;
-        let (mut zlo, mut zhi) = ([0.0; 4], [0.0; 4]);
-        for q in 0..4 {
-            let (mut ylo, mut yhi) = ([0.0; 4], [0.0; 4]);
-            for r in 0..4 {
+        let mut largest = [0.0f32; 4];
+        let along_z: [[f32; 4]; 4] = std::array::from_fn(|r| {
+            let c: [[f32; 4]; 4] = std::array::from_fn(|q| {
                 let row = &self.coefficients[(jz[q] * ny + jy[r]) * nx..];
-                let c = [row[jx[0]], row[jx[1]], row[jx[2]], row[jx[3]]].map(f64::from);
-                for v in c {
-                    largest = greater(largest, v.abs());
+                jx.map(|j| row[j])
+            });
+            for row in &c {
+                for (l, v) in largest.iter_mut().zip(row) {
+                    *l = if v.abs() > *l { v.abs() } else { *l };
                 }
-                (ylo[r], yhi[r]) = bezier_hull(c, c);
             }
-            (zlo[q], zhi[q]) = bezier_hull(ylo, yhi);
-        }
-        let (lo, hi) = bezier_hull(zlo, zhi);
-        // `value` rounds its weights and lanes to f32: a few 1e-7 of the largest
-        // coefficient it reads, widened tenfold.
-        let slack = 1e-5 * largest;
-        (lo - slack, hi + slack)
+            bezier_max([&c[0], &c[1], &c[2], &c[3]])
+        });
+        let along_y = bezier_max([&along_z[0], &along_z[1], &along_z[2], &along_z[3]]);
+        let ceiling = bezier_max([&[along_y[0]], &[along_y[1]], &[along_y[2]], &[along_y[3]]]);
+        // `value` rounds its weights and lanes to f32, and these sums round too: a few
+        // 1e-7 of the largest coefficient each, widened tenfold.
+        let largest = largest
+            .iter()
+            .fold(0.0f32, |m, &l| if l > m { l } else { m });
+        f64::from(ceiling[0]) + 2e-5 * f64::from(largest)
     }
 
     /// Value and gradient (world units: d/dx of the world coordinate) at world position `w`.
@@ -299,48 +301,6 @@ impl BSpline {
 fn weights_f32(t: f64) -> [f32; 4] {
     let w = weights(t);
     [w[0] as f32, w[1] as f32, w[2] as f32, w[3] as f32]
-}
-
-/// The range of a cubic segment whose B-spline coefficients lie in [lo_q, hi_q]: the
-/// extremes of its four Bézier coefficients (nonnegative combinations of c0..c3), which
-/// bound it (the convex hull property).
-#[inline]
-fn bezier_hull(lo: [f64; 4], hi: [f64; 4]) -> (f64, f64) {
-    const SIXTH: f64 = 1.0 / 6.0;
-    const THIRD: f64 = 1.0 / 3.0;
-    let bezier = |c: [f64; 4]| {
-        [
-            (c[0] + 4.0 * c[1] + c[2]) * SIXTH,
-            (2.0 * c[1] + c[2]) * THIRD,
-            (c[1] + 2.0 * c[2]) * THIRD,
-            (c[1] + 4.0 * c[2] + c[3]) * SIXTH,
-        ]
-    };
-    let (l, h) = (bezier(lo), bezier(hi));
-    (
-        lesser(lesser(l[0], l[1]), lesser(l[2], l[3])),
-        greater(greater(h[0], h[1]), greater(h[2], h[3])),
-    )
-}
-
-/// The smaller of two finite numbers, one instruction (`f64::min` also orders NaNs).
-#[inline]
-fn lesser(a: f64, b: f64) -> f64 {
-    if a < b {
-        a
-    } else {
-        b
-    }
-}
-
-/// The larger of two finite numbers (see `lesser`).
-#[inline]
-fn greater(a: f64, b: f64) -> f64 {
-    if a > b {
-        a
-    } else {
-        b
-    }
 }
 
 #[cfg(test)]
@@ -423,7 +383,7 @@ mod tests {
     }
 
     #[test]
-    fn cell_ranges_bound_every_value_in_their_cells() {
+    fn cell_ceilings_bound_every_value_in_their_cells() {
         let dims = [7, 6, 5];
         let spacing = [0.5, 1.0, 2.0];
         let v = volume(dims, spacing, |w| {
@@ -435,7 +395,7 @@ mod tests {
         for k in 0..4 {
             for j in 0..5 {
                 for i in 0..6 {
-                    let (lo, hi) = s.cell_range([i, j, k]);
+                    let ceiling = s.cell_ceiling([i, j, k]);
                     let (mut vmin, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY);
                     for q in 0..125 {
                         // Five points per axis, both faces of the cell included.
@@ -445,26 +405,25 @@ mod tests {
                         let inner = f.iter().all(|&f| f < 1.0);
                         assert!(!inner || s.cell_of(x) == [i, j, k], "{x:?}");
                         // A point on a far face belongs to the next cell as well.
-                        let (lo, hi) = if inner {
-                            (lo, hi)
+                        let ceiling = if inner {
+                            ceiling
                         } else {
-                            s.cell_range(s.cell_of(x))
+                            s.cell_ceiling(s.cell_of(x))
                         };
                         let value = s.value(x);
-                        assert!(lo <= value && value <= hi, "{lo} {value} {hi}");
+                        assert!(value <= ceiling, "{value} {ceiling}");
                         (vmin, vmax) = (vmin.min(value), vmax.max(value));
                     }
-                    tightest = tightest.min((hi - lo) / (vmax - vmin).max(1e-9));
+                    tightest = tightest.min((ceiling - vmin) / (vmax - vmin).max(1e-9));
                 }
             }
         }
-        // The hull is a bound, not the whole range of the coefficients.
-        assert!(tightest < 3.0, "{tightest}");
-        // Outside the box a point lies in the nearest cell, whose range holds its value.
+        // The hull is a bound, not the greatest of the coefficients.
+        assert!(tightest < 2.0, "{tightest}");
+        // Outside the box a point lies in the nearest cell, whose ceiling bounds it.
         let far = [-4.0, 2.5, 30.0];
-        let (lo, hi) = s.cell_range(s.cell_of(far));
         assert_eq!(s.cell_of(far), [0, 2, 3]);
-        assert!(lo <= s.value(far) && s.value(far) <= hi);
+        assert!(s.value(far) <= s.cell_ceiling(s.cell_of(far)));
     }
 
     #[test]
