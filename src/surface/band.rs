@@ -166,7 +166,7 @@ impl SurfaceBand {
     /// shifts and masks: it runs on every tracer step near the surface and some sixty
     /// times per model fit.
     #[inline(always)]
-    fn place(&self, p: [i64; 3]) -> Option<(usize, usize)> {
+    pub(super) fn place(&self, p: [i64; 3]) -> Option<(usize, usize)> {
         let log_side = BRICK_CUBES.trailing_zeros() + self.shift;
         let r = [0, 1, 2].map(|a| p[a].wrapping_sub(self.origin[a]) as u64);
         // A negative offset wraps to a huge one: one unsigned compare per axis.
@@ -187,6 +187,60 @@ impl SurfaceBand {
         let brick = (b[2] * self.dims[1] + b[1]) * self.dims[0] + b[0];
         let n = BRICK_CUBES as usize;
         Some((brick, coset * PER_COSET + (l[2] * n + l[1]) * n + l[0]))
+    }
+
+    /// Bricks in the band's grid.
+    pub(super) fn brick_count(&self) -> usize {
+        self.bricks.len()
+    }
+
+    /// Lattice points a brick holds: its slot table's length.
+    pub(super) fn brick_points(&self) -> usize {
+        self.points_per_brick()
+    }
+
+    /// The ordinal of a brick holding band cells, None for one that holds none.
+    #[inline(always)]
+    pub(super) fn brick_ordinal(&self, brick: usize) -> Option<usize> {
+        let ordinal = self.bricks[brick];
+        (ordinal != NONE).then_some(ordinal as usize)
+    }
+
+    /// The slot at `local` in the table of the brick with that ordinal, if a band cell.
+    #[inline(always)]
+    pub(super) fn slot_in(&self, ordinal: usize, local: usize) -> Option<usize> {
+        let slot = self.slots[ordinal * self.points_per_brick() + local];
+        (slot != NONE).then_some(slot as usize)
+    }
+
+    /// The lowest corner of `brick`, a lattice point (the grid's origin is even).
+    pub(super) fn brick_corner(&self, brick: usize) -> [i64; 3] {
+        let side = BRICK_CUBES << self.shift;
+        let b = [
+            brick % self.dims[0],
+            (brick / self.dims[0]) % self.dims[1],
+            brick / (self.dims[0] * self.dims[1]),
+        ];
+        [0, 1, 2].map(|a| self.origin[a] + b[a] as i64 * side)
+    }
+
+    /// Per place of a brick's slot table, its point's offset from the brick's corner: the
+    /// inverse of `place`.
+    pub(super) fn brick_offsets(&self) -> Vec<[i64; 3]> {
+        let n = BRICK_CUBES as usize;
+        (0..self.points_per_brick())
+            .map(|local| {
+                let (coset, l) = (local / PER_COSET, local % PER_COSET);
+                let l = [l % n, (l / n) % n, l / (n * n)];
+                // The parities `place` reads the coset from.
+                let parity = match self.kind {
+                    LatticeKind::Cc => [0, 0, 0],
+                    LatticeKind::Bcc => [coset as i64; 3],
+                    LatticeKind::Fcc => [[0, 0, 0], [0, 1, 1], [1, 0, 1], [1, 1, 0]][coset],
+                };
+                [0, 1, 2].map(|a| ((l[a] as i64) << self.shift) + parity[a])
+            })
+            .collect()
     }
 
     pub fn len(&self) -> usize {
@@ -279,5 +333,23 @@ mod tests {
         assert_eq!(band.coefficient(points[0]), None);
         band.set_coefficients((0..band.len()).map(|i| (i % 100) as i8).collect());
         assert_eq!(band.coefficient(band.point(7)), Some(7));
+    }
+
+    #[test]
+    fn brick_offsets_invert_place_on_every_lattice() {
+        for kind in [LatticeKind::Cc, LatticeKind::Bcc, LatticeKind::Fcc] {
+            let s = kind.coset_stride();
+            let keys = [pack([-3 * s, 2 * s, 0]), pack([5 * s, -4 * s, 9 * s])];
+            let band = SurfaceBand::without_coefficients(kind, &keys);
+            let offsets = band.brick_offsets();
+            assert_eq!(offsets.len(), band.brick_points());
+            for brick in 0..band.brick_count() {
+                let corner = band.brick_corner(brick);
+                for (local, d) in offsets.iter().enumerate() {
+                    let p = [0, 1, 2].map(|a| corner[a] + d[a]);
+                    assert_eq!(band.place(p), Some((brick, local)), "{kind:?} {p:?}");
+                }
+            }
+        }
     }
 }

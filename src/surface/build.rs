@@ -170,7 +170,7 @@ impl Surface {
                 .map(|(d, p)| {
                     let d = match d {
                         Some(d) => d + offset,
-                        None if self.cells.get(p).is_object() => 0.5 * a,
+                        None if self.cells.get(&self.band, p).is_object() => 0.5 * a,
                         None => -0.5 * a,
                     };
                     quantize(d / a)
@@ -260,7 +260,7 @@ impl Surface {
                 let p = unpack(k);
                 let x = self.lattice.point_to_world(p);
                 let e = gradient::estimate(field, x, r.iso(), reach).map(|e| e.distance);
-                clipped_distance(e, x, world_max, self.cells.get(p).is_object())
+                clipped_distance(e, x, world_max, self.cells.get(&self.band, p).is_object())
             })
             .collect();
         self.set_coefficients(&distances, 0.0)
@@ -306,20 +306,20 @@ impl Surface {
     /// Whether lattice point p is an object sample.
     #[inline]
     pub fn is_object(&self, p: [i64; 3]) -> bool {
-        self.cells.get(p).is_object()
+        self.cells.get(&self.band, p).is_object()
     }
 
     /// Whether lattice point p is an object sample, and whether it is a band cell.
     pub fn object_and_band(&self, p: [i64; 3]) -> (bool, bool) {
-        let c = self.cells.get(p);
+        let c = self.cells.get(&self.band, p);
         (c.is_object(), c.is_band())
     }
 
-    /// Lattice point p's object bit and band slot: one load (see `TraceCells`). Inlined
-    /// into the tracer's step loop.
+    /// Lattice point p's object bit and band slot, from the band's bricks (see
+    /// `TraceCells`). Inlined into the tracer's step loop.
     #[inline(always)]
     pub fn trace_cell(&self, p: [i64; 3]) -> TraceCell {
-        self.cells.get(p)
+        self.cells.get(&self.band, p)
     }
 
     /// Band cell p's signed distance to the boundary in world units (positive inside).
