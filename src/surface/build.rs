@@ -11,6 +11,7 @@ use crate::lattice::{Lattice, LatticeGrid, LatticeLayout};
 use crate::volume::{Cancel, Cancelled, LatticeVolume};
 
 use super::band::{pack, packable, unpack, BandKey, SurfaceBand};
+use super::band_keys::band_keys;
 use super::classify::{Classification, OBJECT};
 use super::coefficient::quantize;
 use super::estimator::{Estimate, EstimatorSource};
@@ -482,136 +483,6 @@ impl CellEstimator<'_> {
         let estimate = self.estimate(p).map(|e| e.distance);
         clipped_distance(estimate, x, self.params.world_max, object)
     }
-}
-
-/// Every band cell, in no particular order: object samples with a non-object face
-/// neighbour, non-object samples with an object one, and the face neighbours outside the
-/// box of object samples on its faces (those may repeat). Scans each coset row by row,
-/// finding neighbours by offsets within the cosets' grids (see `face_neighbour_steps`):
-/// whole rows are combined with their neighbour rows (this vectorises), and only the few
-/// samples on the surface are looked at one by one.
-fn band_keys(classification: &Classification) -> Vec<BandKey> {
-    let layout = classification.layout();
-    let flags = classification.flags();
-    let faces = layout.kind().faces();
-    let stride = layout.kind().coset_stride();
-    let cosets = layout.cosets();
-    let mut rows = Vec::new();
-    for (c, coset) in cosets.iter().enumerate() {
-        for k in 0..coset.dims[2] {
-            for j in 0..coset.dims[1] {
-                rows.push((c, j, k));
-            }
-        }
-    }
-    let steps: Vec<Vec<(usize, [i64; 3])>> = (0..cosets.len())
-        .map(|c| layout.face_neighbour_steps(c))
-        .collect();
-    rows.par_iter()
-        .with_min_len(16)
-        .fold(
-            || (Vec::new(), Vec::new(), Vec::new()),
-            |(mut acc, mut interior, mut touches), &(c, j, k)| {
-                let coset = &cosets[c];
-                let n = coset.dims[0];
-                let row = coset.base + (k * coset.dims[1] + j) * n;
-                // The neighbour rows, or None where a neighbour row lies outside the box
-                // (at most fourteen: BCC's face neighbours).
-                let mut neighbour_rows = [None; 14];
-                for (slot, &(c2, d)) in neighbour_rows.iter_mut().zip(&steps[c]) {
-                    *slot = {
-                        let n2 = &cosets[c2];
-                        let (j2, k2) = (j as i64 + d[1], k as i64 + d[2]);
-                        let inside = (0..n2.dims[1] as i64).contains(&j2)
-                            && (0..n2.dims[2] as i64).contains(&k2);
-                        inside.then(|| {
-                            (
-                                n2.base + (k2 as usize * n2.dims[1] + j2 as usize) * n2.dims[0],
-                                d[0],
-                                n2.dims[0],
-                            )
-                        })
-                    };
-                }
-                let neighbour_rows = &neighbour_rows[..steps[c].len()];
-                // interior[i]: sample i and all its face neighbours are object (0 or 1, so
-                // ANDed with a neighbour's flags it keeps just the object bit);
-                // touches[i]: some face neighbour inside the box is object.
-                interior.clear();
-                interior.extend(flags[row..row + n].iter().map(|f| f & OBJECT));
-                touches.clear();
-                touches.resize(n, 0u8);
-                for nr in neighbour_rows {
-                    let Some((start, dx, len)) = *nr else {
-                        interior.fill(0);
-                        continue;
-                    };
-                    // i + dx must lie in [0, len).
-                    let lo = (-dx).clamp(0, n as i64) as usize;
-                    let hi = (len as i64 - dx).clamp(lo as i64, n as i64) as usize;
-                    interior[..lo].fill(0);
-                    interior[hi..].fill(0);
-                    if hi == lo {
-                        continue;
-                    }
-                    let from = (start as i64 + lo as i64 + dx) as usize;
-                    for ((a, t), &b) in interior[lo..hi]
-                        .iter_mut()
-                        .zip(&mut touches[lo..hi])
-                        .zip(&flags[from..from + hi - lo])
-                    {
-                        *a &= b;
-                        *t |= b & OBJECT;
-                    }
-                }
-                // band[i] (kept in `touches`): an object sample with a non-object or missing
-                // face neighbour, or a non-object one with an object neighbour. Computed for
-                // the whole row (it vectorises), then read eight samples a word.
-                for ((t, &a), &f) in touches.iter_mut().zip(&interior).zip(&flags[row..row + n]) {
-                    let o = f & OBJECT;
-                    *t = (o & (a ^ 1)) | ((o ^ 1) & *t);
-                }
-                for i in set_bytes(&touches) {
-                    let object = flags[row + i] & OBJECT != 0;
-                    let p = [0, 1, 2].map(|a| coset.first[a] + stride * [i, j, k][a] as i64);
-                    acc.push(pack(p));
-                    if !object {
-                        continue;
-                    }
-                    // Its face neighbours outside the box are non-object band cells that no
-                    // row of the box holds.
-                    for (f, nr) in neighbour_rows.iter().enumerate() {
-                        let outside = nr
-                            .is_none_or(|(_, dx, len)| !(0..len as i64).contains(&(i as i64 + dx)));
-                        if outside {
-                            acc.push(pack(add_i(p, faces[f])));
-                        }
-                    }
-                }
-                (acc, interior, touches)
-            },
-        )
-        .map(|(acc, _, _)| acc)
-        .reduce(Vec::new, |mut a, mut b| {
-            a.append(&mut b);
-            a
-        })
-}
-
-/// The indices of the non-zero bytes of `bytes`, skipping eight zeros at a time.
-fn set_bytes(bytes: &[u8]) -> impl Iterator<Item = usize> + '_ {
-    bytes.chunks(8).enumerate().flat_map(|(c, chunk)| {
-        let mut word = [0u8; 8];
-        word[..chunk.len()].copy_from_slice(chunk);
-        let mut bits = u64::from_le_bytes(word);
-        std::iter::from_fn(move || {
-            (bits != 0).then(|| {
-                let byte = bits.trailing_zeros() as usize / 8;
-                bits &= !(0xffu64 << (8 * byte));
-                c * 8 + byte
-            })
-        })
-    })
 }
 
 /// The classification after moving the surface by `offset`: cells within reach of the band

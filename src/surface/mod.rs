@@ -6,6 +6,7 @@
 //! its intersection. Depends on `geometry`, `lattice` and `volume`.
 
 mod band;
+mod band_keys;
 mod build;
 mod classify;
 mod coefficient;
