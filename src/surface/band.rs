@@ -87,7 +87,8 @@ impl SurfaceBand {
     }
 
     /// The band's points brick by brick, each brick's in its slot-table order: the slot
-    /// tables themselves order the points, a counting sort linear in the points.
+    /// tables themselves order the points, a counting sort linear in the points, in
+    /// parallel over layers of bricks.
     fn placed(kind: LatticeKind, keys: &[BandKey]) -> Self {
         let shift = kind.coset_stride().trailing_zeros();
         let side = BRICK_CUBES << shift;
@@ -123,25 +124,69 @@ impl SurfaceBand {
                     .expect("every band point is in the grid")
             })
             .collect();
-        // Occupied bricks numbered in brick order, then each point's index in its slot.
-        for &(brick, _) in &places {
+        // Occupied bricks numbered in brick order; each layer of bricks (along z) then
+        // holds a run of slot tables, filled and read in parallel over the layers.
+        let layer_bricks = dims[0] * dims[1];
+        let mut by_layer: Vec<Vec<u32>> = vec![Vec::new(); dims[2]];
+        for (i, &(brick, _)) in places.iter().enumerate() {
             band.bricks[brick] = 0;
+            by_layer[brick / layer_bricks].push(i as u32);
         }
         let mut occupied = 0u32;
-        for b in band.bricks.iter_mut().filter(|b| **b != NONE) {
-            *b = occupied;
-            occupied += 1;
+        let mut layer_tables = vec![0usize; dims[2]];
+        for (z, layer) in band.bricks.chunks_mut(layer_bricks).enumerate() {
+            for b in layer.iter_mut().filter(|b| **b != NONE) {
+                *b = occupied;
+                occupied += 1;
+                layer_tables[z] += 1;
+            }
         }
         let per_brick = band.points_per_brick();
-        band.slots = vec![NONE; occupied as usize * per_brick];
-        for (i, &(brick, local)) in places.iter().enumerate() {
-            band.slots[band.bricks[brick] as usize * per_brick + local] = i as u32;
+        let mut slots = vec![NONE; occupied as usize * per_brick];
+        let mut runs = Vec::with_capacity(dims[2]);
+        let (mut rest, mut first) = (slots.as_mut_slice(), 0usize);
+        for &tables in &layer_tables {
+            let (run, tail) = rest.split_at_mut(tables * per_brick);
+            runs.push((run, first));
+            (rest, first) = (tail, first + tables);
         }
-        for slot in band.slots.iter_mut().filter(|s| **s != NONE) {
-            let i = *slot as usize;
-            *slot = band.keys.len() as u32;
-            band.keys.push(keys[i]);
-        }
+        // Each point's index in its slot (a repeated point keeps one), then the run's
+        // points counted.
+        let bricks = &band.bricks;
+        let counts: Vec<usize> = runs
+            .par_iter_mut()
+            .zip(&by_layer)
+            .map(|((run, first), points)| {
+                for &i in points {
+                    let (brick, local) = places[i as usize];
+                    run[(bricks[brick] as usize - *first) * per_brick + local] = i;
+                }
+                run.iter().filter(|s| **s != NONE).count()
+            })
+            .collect();
+        let starts: Vec<usize> = counts
+            .iter()
+            .scan(0, |next, &c| {
+                let start = *next;
+                *next += c;
+                Some(start)
+            })
+            .collect();
+        // The slots numbered in table order, and the keys in that order.
+        let layer_keys: Vec<Vec<BandKey>> = runs
+            .into_par_iter()
+            .zip(starts)
+            .map(|((run, _), start)| {
+                let mut out = Vec::new();
+                for slot in run.iter_mut().filter(|s| **s != NONE) {
+                    out.push(keys[*slot as usize]);
+                    *slot = (start + out.len() - 1) as u32;
+                }
+                out
+            })
+            .collect();
+        band.keys = layer_keys.concat();
+        band.slots = slots;
         band
     }
 
