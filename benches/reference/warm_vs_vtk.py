@@ -16,8 +16,10 @@ faster), per image size. Not part of the build or of CI: it needs VTK and numpy.
     python3 -m venv /tmp/vtkref && /tmp/vtkref/bin/pip install vtk numpy
     cargo build --release
     /tmp/vtkref/bin/python benches/reference/warm_vs_vtk.py --images 256 512 --runs 3
-With --modes it also gives latticeray's median warm frame with shadows, with 2x2 and with
-adaptive antialiasing (same orbit), each against its 1-spp frame of the same run.
+It also gives latticeray's cold frame (the first of the job, its surface just built) against
+the warm median. With --modes it also gives latticeray's median warm frame with shadows,
+with 2x2 and with adaptive antialiasing (same orbit), each against its 1-spp frame of the
+same run.
 """
 import argparse
 import json
@@ -60,7 +62,8 @@ def latticeray_frames(binary, raw, n, size, frames, work, extra=None, image=None
         sys.exit(f"latticeray failed:\n{p.stderr[-2000:]}")
     with open(os.path.join(out, "stats.json")) as f:
         stats = json.load(f)
-    return [fr["render_ms"] for fr in stats["frames"][1:]]
+    frames = [fr["render_ms"] for fr in stats["frames"]]
+    return frames[0], frames[1:]
 
 
 def vtk_frames(raw, n, size, frames):
@@ -117,11 +120,14 @@ def main():
           f"{args.runs} interleaved rounds; medians of the frames after the first")
     print(f"{'image':>6s} {'latticeray ms':>13s} {'VTK ms':>8s} {'VTK/latticeray':>14s}")
     for size in args.images:
-        lr, vtk = [], []
+        lr, vtk, cold = [], [], []
         for _ in range(args.runs):
-            lr += latticeray_frames(args.binary, raw, args.n, size, args.frames, work)
+            first, warm = latticeray_frames(args.binary, raw, args.n, size, args.frames, work)
+            cold.append(first)
+            lr += warm
             vtk += vtk_frames(raw, args.n, size, args.frames)
-        print(f"{size:>5d}² {med(lr):13.1f} {med(vtk):8.1f} {med(vtk) / med(lr):14.2f}",
+        print(f"{size:>5d}² {med(lr):13.1f} {med(vtk):8.1f} {med(vtk) / med(lr):14.2f}   "
+              f"cold frame {med(cold):.1f} ms, {med(cold) / med(lr):.2f}x a warm one",
               flush=True)
         if not args.modes:
             continue
@@ -129,7 +135,7 @@ def main():
             mode = []
             for _ in range(args.runs):
                 mode += latticeray_frames(args.binary, raw, args.n, size, args.frames, work,
-                                          extra, image)
+                                          extra, image)[1]
             print(f"{'':>6s} {name}: {med(mode):.1f} ms, {med(mode) / med(lr):.2f}x the "
                   f"1-spp frame", flush=True)
     return 0
