@@ -115,13 +115,16 @@ impl SurfaceBand {
             bricks: vec![NONE; dims[0] * dims[1] * dims[2]],
             slots: Vec::new(),
         };
-        // In parallel: a band of a million points spends most of its placing here.
-        let places: Vec<(usize, usize)> = keys
+        // In parallel: a band of a million points spends most of its placing here. Eight
+        // bytes a point (the brick table is indexed in u32 like the slots).
+        let places: Vec<(u32, u32)> = keys
             .par_iter()
             .with_min_len(1 << 14)
             .map(|&k| {
-                band.place(unpack(k))
-                    .expect("every band point is in the grid")
+                let (brick, local) = band
+                    .place(unpack(k))
+                    .expect("every band point is in the grid");
+                (brick as u32, local as u32)
             })
             .collect();
         // Occupied bricks numbered in brick order; each layer of bricks (along z) then
@@ -129,8 +132,8 @@ impl SurfaceBand {
         let layer_bricks = dims[0] * dims[1];
         let mut by_layer: Vec<Vec<u32>> = vec![Vec::new(); dims[2]];
         for (i, &(brick, _)) in places.iter().enumerate() {
-            band.bricks[brick] = 0;
-            by_layer[brick / layer_bricks].push(i as u32);
+            band.bricks[brick as usize] = 0;
+            by_layer[brick as usize / layer_bricks].push(i as u32);
         }
         let mut occupied = 0u32;
         let mut layer_tables = vec![0usize; dims[2]];
@@ -159,7 +162,8 @@ impl SurfaceBand {
             .map(|((run, first), points)| {
                 for &i in points {
                     let (brick, local) = places[i as usize];
-                    run[(bricks[brick] as usize - *first) * per_brick + local] = i;
+                    run[(bricks[brick as usize] as usize - *first) * per_brick + local as usize] =
+                        i;
                 }
                 run.iter().filter(|s| **s != NONE).count()
             })
