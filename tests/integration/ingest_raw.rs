@@ -294,3 +294,46 @@ fn unknown_bytes_without_a_spec_are_refused() {
     assert!(matches!(err, VolumeError::UnknownFormat { .. }), "{err:?}");
     assert!(err.to_string().contains("neither NIfTI-1"), "{err}");
 }
+
+#[test]
+fn an_f32_file_of_several_chunks_reads_as_the_same_bytes_in_memory() {
+    // 327,680 samples: more than one 1 MiB chunk of the file reader, the last one partial.
+    let dims = [64, 64, 80];
+    let n = dims.iter().product::<usize>();
+    let values: Vec<f64> = (0..n)
+        .map(|i| ((i * 7919) % 1000) as f64 * 0.25 - 80.0)
+        .collect();
+    for endian in BOTH_ENDIANS {
+        let s = RawSpec {
+            dims,
+            dtype: DType::F32,
+            endian,
+            spacing: [1.0; 3],
+        };
+        let mut bytes = encode(&values, DType::F32, endian);
+        let path = scratch_path(&format!("chunks-{endian:?}.raw"));
+        std::fs::write(&path, &bytes).unwrap();
+        let vol = load_path(&path, Some(&s)).unwrap();
+        assert_eq!(vol, parse_raw(&bytes, &s).unwrap(), "{endian:?}");
+        assert_eq!(vol.data, as_f32(&values), "{endian:?}");
+        // A NaN in the second chunk is found with its index.
+        let at = [3, 2, 70];
+        let bad = match endian {
+            Endian::Little => f32::NAN.to_le_bytes(),
+            Endian::Big => f32::NAN.to_be_bytes(),
+        };
+        let i = linear(dims, at);
+        bytes[4 * i..4 * i + 4].copy_from_slice(&bad);
+        std::fs::write(&path, &bytes).unwrap();
+        let err = load_path(&path, Some(&s)).unwrap_err();
+        assert!(
+            matches!(err, VolumeError::NotFinite { index, .. } if index == at),
+            "{err:?}"
+        );
+        // A file one sample longer than its spec is refused with both counts.
+        bytes.extend_from_slice(&[0; 4]);
+        std::fs::write(&path, &bytes).unwrap();
+        let err = load_path(&path, Some(&s)).unwrap_err();
+        assert!(matches!(err, VolumeError::ByteCount { .. }), "{err:?}");
+    }
+}

@@ -30,7 +30,8 @@ pub fn read_lattice_raw<R: Read>(
     let count = sample::sample_count(dims_per_coset, kind.cosets().len())?;
     let layout = layout_for(kind, dims_per_coset)?;
     let data = sample::read_samples(reader, count, dtype, endian, Scale::IDENTITY)
-        .map_err(|f| sample::failure("the lattice input", f))?;
+        .map_err(|f| sample::failure("the lattice input", f))?
+        .data;
     let grid = LatticeGrid::from_vec(layout, data).ok_or_else(|| {
         VolumeError::Invalid(format!(
             "the lattice layout for {kind:?} cosets of dims {dims_per_coset:?} does not hold \

@@ -104,7 +104,7 @@ fn decode<R: Read>(
         sample::read_samples(reader, count, dtype, endian, Scale::IDENTITY)
     }
     .map_err(|f| sample::failure(name, f))?;
-    let volume = sample::finite_volume(header.dims, header.spacing, data)?;
+    let volume = data.into_volume(header.dims, header.spacing)?;
     Ok(CubicVolume {
         to_scanner: header.to_scanner,
         ..volume

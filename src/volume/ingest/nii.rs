@@ -126,7 +126,7 @@ fn decode<R: Read>(
     let to_scanner = scanner::nifti_to_scanner(&header, spacing)?;
     let data = sample::read_samples(reader, count, dtype, endian, scale)
         .map_err(|f| sample::failure(name, f))?;
-    let volume = sample::finite_volume(dims, spacing, data)?;
+    let volume = data.into_volume(dims, spacing)?;
     Ok(CubicVolume {
         to_scanner,
         ..volume

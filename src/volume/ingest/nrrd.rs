@@ -120,7 +120,7 @@ pub(crate) fn read_nrrd_from<R: BufRead>(
         ),
     }
     .map_err(|f| sample::failure(name, f))?;
-    let volume = sample::finite_volume(header.dims, header.spacing, data)?;
+    let volume = data.into_volume(header.dims, header.spacing)?;
     Ok(CubicVolume {
         to_scanner: header.to_scanner,
         ..volume

@@ -67,6 +67,14 @@ pub(crate) fn read_raw_file(
     max_samples: u64,
 ) -> Result<CubicVolume, VolumeError> {
     let len = file.metadata().ok().map(|m| m.len());
+    #[cfg(unix)]
+    if spec.dtype == DType::F32 && len == Some(spec.byte_count()?) {
+        let count = spec.sample_count()?;
+        sample::check_decoded(count, spec.dtype, max_samples)?;
+        let data = sample::read_f32_file(&file, count, spec.endian)
+            .map_err(|f| sample::failure(name, f))?;
+        return data.into_volume(spec.dims, spec.spacing);
+    }
     read_raw_reserved(file, spec, name, max_samples, len)
 }
 
@@ -89,5 +97,5 @@ fn read_raw_reserved<R: Read>(
         exact,
     )
     .map_err(|f| sample::failure(name, f))?;
-    sample::finite_volume(spec.dims, spec.spacing, data)
+    data.into_volume(spec.dims, spec.spacing)
 }

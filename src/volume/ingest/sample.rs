@@ -157,6 +157,27 @@ const TRAILING_COUNT_CAP: u64 = 1 << 30;
 /// Decoded bytes per read: a multiple of every sample size.
 const CHUNK_BYTES: usize = 1 << 20;
 
+/// Samples as decoded, with whether every one was seen to be finite while decoding (so
+/// that the check costs no second pass over memory).
+pub(crate) struct Decoded {
+    pub data: Vec<f32>,
+    pub all_finite: bool,
+}
+
+impl Decoded {
+    /// A cubic volume of the samples, refusing NaN and infinite values.
+    pub fn into_volume(
+        self,
+        dims: [usize; 3],
+        spacing: [f64; 3],
+    ) -> Result<CubicVolume, VolumeError> {
+        if self.all_finite {
+            return Ok(CubicVolume::new(dims, spacing, self.data));
+        }
+        finite_volume(dims, spacing, self.data)
+    }
+}
+
 /// Reads exactly `count` samples of `dtype` from `reader`, scales them and converts them
 /// to f32. Short or long input is a `ByteCount` error (trailing bytes are an error: they
 /// mean the header or the raw spec does not describe the data).
@@ -166,7 +187,7 @@ pub(crate) fn read_samples<R: Read>(
     dtype: DType,
     endian: Endian,
     scale: Scale,
-) -> Result<Vec<f32>, ReadFailure> {
+) -> Result<Decoded, ReadFailure> {
     // Grow with the data rather than trusting the header with one big allocation: a short
     // body claiming a huge volume then fails after reading what it has.
     read_samples_into(reader, count, dtype, endian, scale, false)
@@ -182,22 +203,13 @@ pub(crate) fn read_samples_into<R: Read>(
     endian: Endian,
     scale: Scale,
     exact: bool,
-) -> Result<Vec<f32>, ReadFailure> {
-    let size = dtype.size();
-    let expected = (count as u64) * size as u64;
-    let reserve = if exact { count } else { count.min(CHUNK_BYTES) };
-    let mut out: Vec<f32> = Vec::with_capacity(reserve);
-    let mut buf = vec![0u8; CHUNK_BYTES];
-    let mut got: u64 = 0;
-    while got < expected {
-        let want = ((expected - got) as usize).min(CHUNK_BYTES);
-        let filled = fill(&mut reader, &mut buf[..want]).map_err(ReadFailure::Io)?;
-        got += filled as u64;
-        if filled < want {
-            return Err(VolumeError::ByteCount { expected, got }.into());
-        }
-        decode_into(&buf[..filled], dtype, endian, scale, &mut out);
-    }
+) -> Result<Decoded, ReadFailure> {
+    let decoded = if dtype == DType::F32 && scale == Scale::IDENTITY {
+        read_f32(&mut reader, count, endian, exact)?
+    } else {
+        decode_chunks(&mut reader, count, dtype, endian, scale, exact)?
+    };
+    let expected = (count as u64) * dtype.size() as u64;
     let trailing = io::copy(&mut (&mut reader).take(TRAILING_COUNT_CAP), &mut io::sink())
         .map_err(ReadFailure::Io)?;
     if trailing == TRAILING_COUNT_CAP {
@@ -214,7 +226,151 @@ pub(crate) fn read_samples_into<R: Read>(
         }
         .into());
     }
-    Ok(out)
+    Ok(decoded)
+}
+
+/// Whether every value is finite: branch-free, so it vectorises.
+#[inline]
+fn all_finite(values: &[f32]) -> bool {
+    values.iter().fold(true, |ok, v| ok & v.is_finite())
+}
+
+/// f32 samples read straight into their vector, a chunk at a time (each checked for
+/// finiteness while it is in cache), byte-swapped in place when the order is not the
+/// machine's. With `exact` the vector is one zeroed allocation of `count` samples (fresh
+/// pages from the system, written once by the read).
+fn read_f32<R: Read>(
+    reader: &mut R,
+    count: usize,
+    endian: Endian,
+    exact: bool,
+) -> Result<Decoded, ReadFailure> {
+    const CHUNK: usize = CHUNK_BYTES / 4;
+    let expected = (count as u64) * 4;
+    let mut out: Vec<f32> = if exact { vec![0.0; count] } else { Vec::new() };
+    let swap = match endian {
+        Endian::Little => cfg!(target_endian = "big"),
+        Endian::Big => cfg!(target_endian = "little"),
+    };
+    let mut finite = true;
+    let mut done = 0;
+    while done < count {
+        let n = (count - done).min(CHUNK);
+        if out.len() < done + n {
+            out.resize(done + n, 0.0);
+        }
+        let chunk = &mut out[done..done + n];
+        let filled = fill(reader, bytemuck::cast_slice_mut(chunk)).map_err(ReadFailure::Io)?;
+        if filled < 4 * n {
+            let got = 4 * done as u64 + filled as u64;
+            return Err(VolumeError::ByteCount { expected, got }.into());
+        }
+        if swap {
+            chunk
+                .iter_mut()
+                .for_each(|v| *v = f32::from_bits(v.to_bits().swap_bytes()));
+        }
+        finite &= all_finite(chunk);
+        done += n;
+    }
+    Ok(Decoded {
+        data: out,
+        all_finite: finite,
+    })
+}
+
+/// The f32 samples of a file that holds exactly `count` of them: read straight into their
+/// vector in parallel, a chunk a task (so the first touch of the fresh pages, which costs
+/// more than the copy, is shared among the threads), each chunk checked for finiteness and
+/// byte-swapped while it is in cache. A file that shrinks meanwhile is short; one that
+/// grows has trailing bytes.
+#[cfg(unix)]
+pub(crate) fn read_f32_file(
+    file: &std::fs::File,
+    count: usize,
+    endian: Endian,
+) -> Result<Decoded, ReadFailure> {
+    use rayon::prelude::*;
+    use std::os::unix::fs::FileExt;
+    const CHUNK: usize = CHUNK_BYTES / 4;
+    let expected = (count as u64) * 4;
+    let swap = match endian {
+        Endian::Little => cfg!(target_endian = "big"),
+        Endian::Big => cfg!(target_endian = "little"),
+    };
+    let mut out = vec![0.0f32; count];
+    let finite = out
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .try_fold(
+            || true,
+            |finite, (c, chunk)| {
+                let offset = (c * CHUNK * 4) as u64;
+                file.read_exact_at(bytemuck::cast_slice_mut(chunk), offset)
+                    .map_err(|e| match e.kind() {
+                        // Where the short file ends is not known here: at most this chunk.
+                        io::ErrorKind::UnexpectedEof => {
+                            ReadFailure::Volume(VolumeError::ByteCount {
+                                expected,
+                                got: offset,
+                            })
+                        }
+                        _ => ReadFailure::Io(e),
+                    })?;
+                if swap {
+                    chunk
+                        .iter_mut()
+                        .for_each(|v| *v = f32::from_bits(v.to_bits().swap_bytes()));
+                }
+                Ok::<bool, ReadFailure>(finite & all_finite(chunk))
+            },
+        )
+        .try_reduce(|| true, |a, b| Ok(a & b))?;
+    let mut probe = [0u8; 1];
+    let trailing = file
+        .read_at(&mut probe, expected)
+        .map_err(ReadFailure::Io)?;
+    if trailing > 0 {
+        let len = file.metadata().map_or(expected + 1, |m| m.len());
+        return Err(VolumeError::ByteCount { expected, got: len }.into());
+    }
+    Ok(Decoded {
+        data: out,
+        all_finite: finite,
+    })
+}
+
+/// Samples of any type decoded chunk by chunk through one read buffer.
+fn decode_chunks<R: Read>(
+    reader: &mut R,
+    count: usize,
+    dtype: DType,
+    endian: Endian,
+    scale: Scale,
+    exact: bool,
+) -> Result<Decoded, ReadFailure> {
+    let size = dtype.size();
+    let expected = (count as u64) * size as u64;
+    let reserve = if exact { count } else { count.min(CHUNK_BYTES) };
+    let mut out: Vec<f32> = Vec::with_capacity(reserve);
+    let mut buf = vec![0u8; CHUNK_BYTES];
+    let mut got: u64 = 0;
+    let mut finite = true;
+    while got < expected {
+        let want = ((expected - got) as usize).min(CHUNK_BYTES);
+        let filled = fill(reader, &mut buf[..want]).map_err(ReadFailure::Io)?;
+        got += filled as u64;
+        if filled < want {
+            return Err(VolumeError::ByteCount { expected, got }.into());
+        }
+        let before = out.len();
+        decode_into(&buf[..filled], dtype, endian, scale, &mut out);
+        finite &= all_finite(&out[before..]);
+    }
+    Ok(Decoded {
+        data: out,
+        all_finite: finite,
+    })
 }
 
 /// A whole stream in memory, or None when it holds more than `cap` bytes (read no further).
@@ -248,7 +404,11 @@ pub(crate) fn fill<R: Read>(reader: &mut R, buf: &mut [u8]) -> io::Result<usize>
 /// The (i, j, k) and value of the first sample of an x-fastest grid of `dims` that is NaN
 /// or infinite, if any.
 pub(crate) fn first_non_finite(data: &[f32], dims: [usize; 3]) -> Option<([usize; 3], f32)> {
-    let at = data.iter().position(|v| !v.is_finite())?;
+    // Branch-free over blocks (it vectorises); the position only inside a bad block.
+    const BLOCK: usize = 4096;
+    let block = data.chunks(BLOCK).position(|b| !all_finite(b))?;
+    let start = block * BLOCK;
+    let at = start + data[start..].iter().position(|v| !v.is_finite())?;
     let (i, rest) = (at % dims[0], at / dims[0]);
     Some(([i, rest % dims[1], rest / dims[1]], data[at]))
 }

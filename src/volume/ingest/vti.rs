@@ -339,6 +339,7 @@ fn decoded(
     endian: Endian,
 ) -> Result<Vec<f32>, VolumeError> {
     sample::read_samples(bytes, count, dtype, endian, Scale::IDENTITY)
+        .map(|d| d.data)
         .map_err(|f| sample::failure("the VTK array", f))
 }
 
