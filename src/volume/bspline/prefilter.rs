@@ -17,16 +17,65 @@ pub const POLE: f64 = -0.267_949_192_431_122_7;
 /// (1 − z)(1 − 1/z) = 6: the gain that makes the filter's DC response 1.
 const GAIN: f32 = 6.0;
 
-/// Per-thread scratch: m lines × w lanes, and one lane-wide accumulator.
-#[derive(Default)]
-struct Scratch {
-    lines: Vec<f32>,
-    acc: Vec<f32>,
+/// Lines of a filter pass: `len()` lines of equal lane count, filtered along the line
+/// index, each lane on its own (so any grouping of lanes gives the same bits).
+trait Lines {
+    fn len(&self) -> usize;
+    fn line(&self, k: usize) -> &[f32];
+    fn line_mut(&mut self, k: usize) -> &mut [f32];
+    /// Lines k and k + 1.
+    fn pair_mut(&mut self, k: usize) -> (&mut [f32], &mut [f32]);
 }
 
-/// Filters `m` lines of `w` lanes each (lane fastest) along the line index, in place.
-/// The lines must already carry the gain (`GAIN` × samples).
-fn filter_lanes(buf: &mut [f32], acc: &mut Vec<f32>, m: usize, w: usize) {
+/// Lines stored one after the other in one buffer, `w` lanes each.
+struct Contiguous<'a> {
+    buf: &'a mut [f32],
+    w: usize,
+}
+
+impl Lines for Contiguous<'_> {
+    fn len(&self) -> usize {
+        self.buf.len() / self.w
+    }
+    fn line(&self, k: usize) -> &[f32] {
+        &self.buf[k * self.w..(k + 1) * self.w]
+    }
+    fn line_mut(&mut self, k: usize) -> &mut [f32] {
+        &mut self.buf[k * self.w..(k + 1) * self.w]
+    }
+    fn pair_mut(&mut self, k: usize) -> (&mut [f32], &mut [f32]) {
+        let (a, b) = self.buf[k * self.w..(k + 2) * self.w].split_at_mut(self.w);
+        (a, b)
+    }
+}
+
+/// Lanes `lanes` of rows held apart (the rows of one y along z).
+struct Strided<'r, 'a> {
+    rows: &'r mut [&'a mut [f32]],
+    lanes: std::ops::Range<usize>,
+}
+
+impl Lines for Strided<'_, '_> {
+    fn len(&self) -> usize {
+        self.rows.len()
+    }
+    fn line(&self, k: usize) -> &[f32] {
+        &self.rows[k][self.lanes.clone()]
+    }
+    fn line_mut(&mut self, k: usize) -> &mut [f32] {
+        &mut self.rows[k][self.lanes.clone()]
+    }
+    fn pair_mut(&mut self, k: usize) -> (&mut [f32], &mut [f32]) {
+        let (a, b) = self.rows[k..k + 2].split_at_mut(1);
+        (&mut a[0][self.lanes.clone()], &mut b[0][self.lanes.clone()])
+    }
+}
+
+/// Filters the samples in `lines` into coefficients along the line index, in place, the
+/// gain applied as each sample is first read (the same f32 products as scaling the line
+/// first); `acc` is lane-wide scratch.
+fn filter_lines<L: Lines>(lines: &mut L, acc: &mut Vec<f32>) {
+    let m = lines.len();
     // A one-sample line is a constant: its coefficient is the sample.
     if m < 2 {
         return;
@@ -35,120 +84,134 @@ fn filter_lanes(buf: &mut [f32], acc: &mut Vec<f32>, m: usize, w: usize) {
     // mirrored line: s[0] + Σ_{k=1}^{m−2} (z^k + z^{2m−2−k}) s[k] + z^{m−1} s[m−1].
     let z_last = POLE.powi(m as i32 - 1);
     acc.clear();
-    acc.extend_from_slice(&buf[..w]);
-    let tail = &buf[(m - 1) * w..m * w];
+    acc.extend(lines.line(0).iter().map(|&s| GAIN * s));
     let c = z_last as f32;
-    acc.iter_mut().zip(tail).for_each(|(a, s)| *a += c * s);
+    acc.iter_mut()
+        .zip(lines.line(m - 1))
+        .for_each(|(a, &s)| *a += c * (GAIN * s));
     let mut zk = POLE;
     let mut z_mirror = z_last * z_last / POLE;
     for k in 1..m - 1 {
         let c = (zk + z_mirror) as f32;
         acc.iter_mut()
-            .zip(&buf[k * w..(k + 1) * w])
-            .for_each(|(a, s)| *a += c * s);
+            .zip(lines.line(k))
+            .for_each(|(a, &s)| *a += c * (GAIN * s));
         zk *= POLE;
         z_mirror /= POLE;
     }
     let norm = (1.0 / (1.0 - z_last * z_last)) as f32;
     let z = POLE as f32;
-    buf[..w]
+    lines
+        .line_mut(0)
         .iter_mut()
         .zip(acc.iter())
         .for_each(|(c, a)| *c = a * norm);
     for k in 1..m {
-        let (done, rest) = buf.split_at_mut(k * w);
-        let prev = &done[(k - 1) * w..];
-        rest[..w]
-            .iter_mut()
-            .zip(prev)
-            .for_each(|(c, p)| *c += z * p);
+        let (prev, cur) = lines.pair_mut(k - 1);
+        cur.iter_mut()
+            .zip(prev.iter())
+            .for_each(|(c, p)| *c = GAIN * *c + z * p);
     }
     // Anticausal initial value c⁻[m−1] = z/(z²−1) · (c⁺[m−1] + z·c⁺[m−2]).
     let q = (POLE / (POLE * POLE - 1.0)) as f32;
     {
-        let (head, last) = buf.split_at_mut((m - 1) * w);
-        let before = &head[(m - 2) * w..];
+        let (before, last) = lines.pair_mut(m - 2);
         last.iter_mut()
-            .zip(before)
+            .zip(before.iter())
             .for_each(|(c, b)| *c = q * (*c + z * b));
     }
     for k in (0..m - 1).rev() {
-        let (head, rest) = buf.split_at_mut((k + 1) * w);
-        let next = &rest[..w];
-        head[k * w..]
-            .iter_mut()
-            .zip(next)
+        let (cur, next) = lines.pair_mut(k);
+        cur.iter_mut()
+            .zip(next.iter())
             .for_each(|(c, n)| *c = z * (n - *c));
     }
 }
 
-/// Filters along a group of equal-length rows (the line index runs over the rows).
-fn filter_rows(rows: &mut [&mut [f32]], scratch: &mut Scratch) {
-    let m = rows.len();
-    let w = rows.first().map_or(0, |r| r.len());
-    // A one-row group is a constant along the line: nothing to do (and no gain).
-    if m < 2 {
-        return;
-    }
-    scratch.lines.clear();
-    for row in rows.iter() {
-        scratch.lines.extend(row.iter().map(|&v| GAIN * v));
-    }
-    filter_lanes(&mut scratch.lines, &mut scratch.acc, m, w);
-    for (row, src) in rows.iter_mut().zip(scratch.lines.chunks_exact(w)) {
-        row.iter_mut().zip(src).for_each(|(d, s)| *d = *s);
-    }
+/// Rows of a slab transposed together for the x pass: their samples become the lanes of
+/// one vectorised recursion, in a scratch block that stays in the first-level cache.
+const X_ROWS: usize = 16;
+
+/// Per-thread scratch of the x and y passes.
+#[derive(Default)]
+struct Scratch {
+    block: Vec<f32>,
+    acc: Vec<f32>,
 }
 
-/// Filters along x every row of one z-slab (ny rows of nx): transposed into scratch so
-/// the rows become lanes and the recursion runs vectorised over y.
-fn filter_slab_along_x(slab: &mut [f32], nx: usize, scratch: &mut Scratch) {
-    let ny = slab.len() / nx;
-    scratch.lines.clear();
-    scratch.lines.resize(nx * ny, 0.0);
-    for (j, row) in slab.chunks_exact(nx).enumerate() {
-        for (i, v) in row.iter().enumerate() {
-            scratch.lines[i * ny + j] = GAIN * *v;
+/// Filters one z-slab (ny rows of nx) along x, then along y while it is in cache.
+fn filter_slab_xy(slab: &mut [f32], nx: usize, s: &mut Scratch) {
+    if nx > 1 {
+        for rows in slab.chunks_mut(X_ROWS * nx) {
+            let r = rows.len() / nx;
+            s.block.clear();
+            s.block.resize(nx * r, 0.0);
+            for (j, row) in rows.chunks_exact(nx).enumerate() {
+                for (i, v) in row.iter().enumerate() {
+                    s.block[i * r + j] = *v;
+                }
+            }
+            filter_lines(
+                &mut Contiguous {
+                    buf: &mut s.block,
+                    w: r,
+                },
+                &mut s.acc,
+            );
+            for (j, row) in rows.chunks_exact_mut(nx).enumerate() {
+                for (i, v) in row.iter_mut().enumerate() {
+                    *v = s.block[i * r + j];
+                }
+            }
         }
     }
-    filter_lanes(&mut scratch.lines, &mut scratch.acc, nx, ny);
-    for (j, row) in slab.chunks_exact_mut(nx).enumerate() {
-        for (i, v) in row.iter_mut().enumerate() {
-            *v = scratch.lines[i * ny + j];
-        }
-    }
+    // The slab's rows are the lines of the y pass, x its lanes.
+    filter_lines(&mut Contiguous { buf: slab, w: nx }, &mut s.acc);
+}
+
+/// Lanes of the z pass filtered together: the rows of one y along z, this many samples
+/// wide, fill about a quarter of a second-level cache, so the pass's three sweeps over
+/// them read memory once.
+fn z_lanes(nx: usize, nz: usize) -> usize {
+    const FLOATS: usize = 64 * 1024;
+    (FLOATS / nz.max(1)).max(16).min(nx)
 }
 
 /// Turns samples (x fastest, dims all ≥ 1, len = nx·ny·nz) into interpolating cubic
-/// B-spline coefficients in place: x, then y, then z, each pass parallel over its lines,
-/// asking `cancel` before each of the three passes (a pass over a large
-/// volume is a fraction of a second); a cancelled prefilter leaves `data` half filtered.
+/// B-spline coefficients in place: x and y slab by slab, then z, each pass parallel,
+/// asking `cancel` before each of the two passes (a pass over a large volume is a
+/// fraction of a second); a cancelled prefilter leaves `data` half filtered.
 pub fn prefilter(data: &mut [f32], dims: [usize; 3], cancel: Cancel<'_>) -> Result<(), Cancelled> {
-    let [nx, ny, _] = dims;
+    let [nx, ny, nz] = dims;
     cancel.check()?;
-    if nx > 1 {
+    if nx > 1 || ny > 1 {
         data.par_chunks_mut(nx * ny)
-            .for_each_init(Scratch::default, |s, slab| filter_slab_along_x(slab, nx, s));
+            .for_each_init(Scratch::default, |s, slab| filter_slab_xy(slab, nx, s));
     }
     cancel.check()?;
-    if ny > 1 {
-        // One z-slab holds ny rows: filter along them, vectorised over x.
-        data.par_chunks_mut(nx * ny)
-            .for_each_init(Scratch::default, |s, slab| {
-                let mut rows: Vec<&mut [f32]> = slab.chunks_mut(nx).collect();
-                filter_rows(&mut rows, s);
-            });
-    }
-    cancel.check()?;
-    if dims[2] > 1 {
-        // Row r = k·ny + j: gather the rows of each j (all k) into one group.
-        let mut groups: Vec<Vec<&mut [f32]>> = (0..ny).map(|_| Vec::new()).collect();
+    if nz > 1 {
+        // Row r = k·ny + j, regrouped by j (all k of one j together), one allocation.
+        let mut slots: Vec<Option<&mut [f32]>> = (0..ny * nz).map(|_| None).collect();
         for (r, row) in data.chunks_mut(nx).enumerate() {
-            groups[r % ny].push(row);
+            slots[(r % ny) * nz + r / ny] = Some(row);
         }
-        groups
-            .par_iter_mut()
-            .for_each_init(Scratch::default, |s, rows| filter_rows(rows, s));
+        let mut rows: Vec<&mut [f32]> = slots.into_iter().flatten().collect();
+        let w = z_lanes(nx, nz);
+        rows.par_chunks_mut(nz)
+            .for_each_init(Vec::new, |acc, group| {
+                let mut lo = 0;
+                while lo < nx {
+                    let hi = (lo + w).min(nx);
+                    filter_lines(
+                        &mut Strided {
+                            rows: &mut *group,
+                            lanes: lo..hi,
+                        },
+                        acc,
+                    );
+                    lo = hi;
+                }
+            });
     }
     Ok(())
 }
@@ -168,6 +231,178 @@ mod tests {
                 w[q] * c[j] as f64
             })
             .sum()
+    }
+
+    /// The filter as three passes of copied lines, each line's arithmetic in the order
+    /// `filter_lines` keeps: the coefficients must agree to the bit.
+    mod copied_lines {
+        use super::super::{GAIN, POLE};
+        use crate::volume::{Cancel, Cancelled};
+        use rayon::prelude::*;
+
+        /// Per-thread scratch: m lines × w lanes, and one lane-wide accumulator.
+        #[derive(Default)]
+        struct Scratch {
+            lines: Vec<f32>,
+            acc: Vec<f32>,
+        }
+
+        /// Filters `m` lines of `w` lanes each (lane fastest) along the line index, in place.
+        /// The lines must already carry the gain (`GAIN` × samples).
+        fn filter_lanes(buf: &mut [f32], acc: &mut Vec<f32>, m: usize, w: usize) {
+            // A one-sample line is a constant: its coefficient is the sample.
+            if m < 2 {
+                return;
+            }
+            // Causal initial value c⁺[0] = Σ_{k=0}^{2m−3} z^k s̃[k] / (1 − z^{2m−2}) with s̃ the
+            // mirrored line: s[0] + Σ_{k=1}^{m−2} (z^k + z^{2m−2−k}) s[k] + z^{m−1} s[m−1].
+            let z_last = POLE.powi(m as i32 - 1);
+            acc.clear();
+            acc.extend_from_slice(&buf[..w]);
+            let tail = &buf[(m - 1) * w..m * w];
+            let c = z_last as f32;
+            acc.iter_mut().zip(tail).for_each(|(a, s)| *a += c * s);
+            let mut zk = POLE;
+            let mut z_mirror = z_last * z_last / POLE;
+            for k in 1..m - 1 {
+                let c = (zk + z_mirror) as f32;
+                acc.iter_mut()
+                    .zip(&buf[k * w..(k + 1) * w])
+                    .for_each(|(a, s)| *a += c * s);
+                zk *= POLE;
+                z_mirror /= POLE;
+            }
+            let norm = (1.0 / (1.0 - z_last * z_last)) as f32;
+            let z = POLE as f32;
+            buf[..w]
+                .iter_mut()
+                .zip(acc.iter())
+                .for_each(|(c, a)| *c = a * norm);
+            for k in 1..m {
+                let (done, rest) = buf.split_at_mut(k * w);
+                let prev = &done[(k - 1) * w..];
+                rest[..w]
+                    .iter_mut()
+                    .zip(prev)
+                    .for_each(|(c, p)| *c += z * p);
+            }
+            // Anticausal initial value c⁻[m−1] = z/(z²−1) · (c⁺[m−1] + z·c⁺[m−2]).
+            let q = (POLE / (POLE * POLE - 1.0)) as f32;
+            {
+                let (head, last) = buf.split_at_mut((m - 1) * w);
+                let before = &head[(m - 2) * w..];
+                last.iter_mut()
+                    .zip(before)
+                    .for_each(|(c, b)| *c = q * (*c + z * b));
+            }
+            for k in (0..m - 1).rev() {
+                let (head, rest) = buf.split_at_mut((k + 1) * w);
+                let next = &rest[..w];
+                head[k * w..]
+                    .iter_mut()
+                    .zip(next)
+                    .for_each(|(c, n)| *c = z * (n - *c));
+            }
+        }
+
+        /// Filters along a group of equal-length rows (the line index runs over the rows).
+        fn filter_rows(rows: &mut [&mut [f32]], scratch: &mut Scratch) {
+            let m = rows.len();
+            let w = rows.first().map_or(0, |r| r.len());
+            // A one-row group is a constant along the line: nothing to do (and no gain).
+            if m < 2 {
+                return;
+            }
+            scratch.lines.clear();
+            for row in rows.iter() {
+                scratch.lines.extend(row.iter().map(|&v| GAIN * v));
+            }
+            filter_lanes(&mut scratch.lines, &mut scratch.acc, m, w);
+            for (row, src) in rows.iter_mut().zip(scratch.lines.chunks_exact(w)) {
+                row.iter_mut().zip(src).for_each(|(d, s)| *d = *s);
+            }
+        }
+
+        /// Filters along x every row of one z-slab (ny rows of nx): transposed into scratch so
+        /// the rows become lanes and the recursion runs vectorised over y.
+        fn filter_slab_along_x(slab: &mut [f32], nx: usize, scratch: &mut Scratch) {
+            let ny = slab.len() / nx;
+            scratch.lines.clear();
+            scratch.lines.resize(nx * ny, 0.0);
+            for (j, row) in slab.chunks_exact(nx).enumerate() {
+                for (i, v) in row.iter().enumerate() {
+                    scratch.lines[i * ny + j] = GAIN * *v;
+                }
+            }
+            filter_lanes(&mut scratch.lines, &mut scratch.acc, nx, ny);
+            for (j, row) in slab.chunks_exact_mut(nx).enumerate() {
+                for (i, v) in row.iter_mut().enumerate() {
+                    *v = scratch.lines[i * ny + j];
+                }
+            }
+        }
+
+        /// Turns samples (x fastest, dims all ≥ 1, len = nx·ny·nz) into interpolating cubic
+        /// B-spline coefficients in place: x, then y, then z, each pass parallel over its lines,
+        /// asking `cancel` before each of the three passes (a pass over a large
+        /// volume is a fraction of a second); a cancelled prefilter leaves `data` half filtered.
+        pub(super) fn prefilter(
+            data: &mut [f32],
+            dims: [usize; 3],
+            cancel: Cancel<'_>,
+        ) -> Result<(), Cancelled> {
+            let [nx, ny, _] = dims;
+            cancel.check()?;
+            if nx > 1 {
+                data.par_chunks_mut(nx * ny)
+                    .for_each_init(Scratch::default, |s, slab| filter_slab_along_x(slab, nx, s));
+            }
+            cancel.check()?;
+            if ny > 1 {
+                // One z-slab holds ny rows: filter along them, vectorised over x.
+                data.par_chunks_mut(nx * ny)
+                    .for_each_init(Scratch::default, |s, slab| {
+                        let mut rows: Vec<&mut [f32]> = slab.chunks_mut(nx).collect();
+                        filter_rows(&mut rows, s);
+                    });
+            }
+            cancel.check()?;
+            if dims[2] > 1 {
+                // Row r = k·ny + j: gather the rows of each j (all k) into one group.
+                let mut groups: Vec<Vec<&mut [f32]>> = (0..ny).map(|_| Vec::new()).collect();
+                for (r, row) in data.chunks_mut(nx).enumerate() {
+                    groups[r % ny].push(row);
+                }
+                groups
+                    .par_iter_mut()
+                    .for_each_init(Scratch::default, |s, rows| filter_rows(rows, s));
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn the_passes_in_place_give_the_bits_of_copied_lines() {
+        for dims in [
+            [1, 1, 1],
+            [7, 1, 1],
+            [1, 6, 1],
+            [1, 1, 5],
+            [33, 17, 2],
+            [5, 40, 9],
+            [19, 3, 70],
+        ] {
+            let n = dims.iter().product::<usize>();
+            let samples: Vec<f32> = (0..n)
+                .map(|i| ((i * 7919) % 101) as f32 * 0.37 - 18.0)
+                .collect();
+            let mut reference = samples.clone();
+            copied_lines::prefilter(&mut reference, dims, Cancel::NEVER).unwrap();
+            let mut c = samples;
+            prefilter(&mut c, dims, Cancel::NEVER).unwrap();
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&c), bits(&reference), "{dims:?}");
+        }
     }
 
     #[test]
