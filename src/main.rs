@@ -151,7 +151,7 @@ fn render(scene_path: &Path, out: &Path) -> Result<(), String> {
         }
         true
     };
-    let output = run_loaded(&scene, &input, load_ms, &progress).map_err(|e| e.to_string())?;
+    let output = run_loaded(&scene, input, load_ms, &progress).map_err(|e| e.to_string())?;
     if tty {
         eprintln!();
     }

@@ -6,7 +6,7 @@
 //! caller's [`CacheHook`]: the server's keeps values by content key, [`NoCache`]
 //! computes every one.
 
-use std::cell::{Cell, OnceCell};
+use std::cell::{Cell, RefCell};
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
@@ -18,12 +18,12 @@ use crate::volume::bspline::BSpline;
 use crate::volume::placement::Placement;
 use crate::volume::synthetic::SyntheticSpec;
 use crate::volume::threshold::ThresholdCounts;
-use crate::volume::{Cancel, LatticeVolume};
+use crate::volume::{Cancel, CubicVolume, LatticeVolume};
 
 use super::input::VolumeInput;
 use super::pipeline::{
-    build_surface, build_surface_on_sides, lattice_volume, needs_sides_only, render_prepared,
-    spline_on_lattice, Prepared, SKIP_SIDES_ONLY,
+    build_surface, build_surface_on_sides, lattice_is_input_grid, lattice_volume, needs_sides_only,
+    render_prepared, spline_on_lattice_taking, Prepared, SKIP_SIDES_ONLY,
 };
 use super::scene::{estimator_name, Scene};
 use super::stats::{JobStats, Timings};
@@ -161,8 +161,10 @@ pub trait CacheHook {
     /// is loaded: a camera given in scanner space is carried into the world by its inverse.
     fn to_scanner(&self) -> Affine;
 
-    /// The job's input volume. Called at most once per job, only when a stage has to be
-    /// computed, and (like `stage`) on the driver's thread, never inside `install`.
+    /// The job's input volume. Called at most once per job, only when a stage that reads
+    /// the input has to be computed, and (like `stage`) on the driver's thread, never
+    /// inside `install`. A stage may consume the value (the thresholded path's spline takes
+    /// a cubic input's samples when nothing else holds them): no later stage reads it.
     fn load(&self) -> Result<Loaded, Self::Error>;
 
     /// The value of `stage` for the job's volume and `key` (everything else the value
@@ -183,12 +185,34 @@ pub trait CacheHook {
 /// The command line's hook: the input at hand, every stage computed, its work run on the
 /// calling thread (and rayon's global pool).
 pub struct NoCache<'a> {
-    input: &'a VolumeInput,
+    /// The caller's input when the caller keeps it: the job loads a shared handle, and its
+    /// samples stay as they are.
+    borrowed: Option<&'a VolumeInput>,
+    /// The input handed over, until it is loaded (taken out), so a stage that reads it no
+    /// further may reuse its buffers.
+    owned: RefCell<Option<VolumeInput>>,
+    synthetic: Option<SyntheticSpec>,
+    to_scanner: Affine,
 }
 
 impl<'a> NoCache<'a> {
     pub fn new(input: &'a VolumeInput) -> NoCache<'a> {
-        NoCache { input }
+        NoCache {
+            borrowed: Some(input),
+            owned: RefCell::new(None),
+            synthetic: input.synthetic().copied(),
+            to_scanner: input.to_scanner(),
+        }
+    }
+
+    /// The hook of an input the caller no longer needs.
+    pub fn owning(input: VolumeInput) -> NoCache<'static> {
+        NoCache {
+            borrowed: None,
+            synthetic: input.synthetic().copied(),
+            to_scanner: input.to_scanner(),
+            owned: RefCell::new(Some(input)),
+        }
     }
 }
 
@@ -196,16 +220,26 @@ impl CacheHook for NoCache<'_> {
     type Error = JobError;
 
     fn synthetic(&self) -> Option<&SyntheticSpec> {
-        self.input.synthetic()
+        self.synthetic.as_ref()
     }
 
     fn to_scanner(&self) -> Affine {
-        self.input.to_scanner()
+        self.to_scanner
     }
 
     fn load(&self) -> Result<Loaded, JobError> {
+        let input = match self.borrowed {
+            Some(input) => input.clone(),
+            None => self.owned.borrow_mut().take().ok_or_else(|| {
+                JobError::Unsupported(
+                    "the job's input was handed over once and read again after a stage \
+                     took it"
+                        .into(),
+                )
+            })?,
+        };
         Ok(Loaded {
-            input: self.input.clone(),
+            input,
             origin: Origin::Given,
         })
     }
@@ -232,7 +266,7 @@ fn ms(t: Instant) -> f64 {
 /// that asked for it).
 struct LazyInput<'c, C: CacheHook> {
     hook: &'c C,
-    input: OnceCell<VolumeInput>,
+    input: RefCell<Option<VolumeInput>>,
     load_ms: Cell<f64>,
     origin: Cell<Option<Origin>>,
 }
@@ -241,23 +275,49 @@ impl<'c, C: CacheHook> LazyInput<'c, C> {
     fn new(hook: &'c C) -> Self {
         LazyInput {
             hook,
-            input: OnceCell::new(),
+            input: RefCell::new(None),
             load_ms: Cell::new(0.0),
             origin: Cell::new(None),
         }
     }
 
-    fn get(&self) -> Result<&VolumeInput, C::Error> {
-        if let Some(input) = self.input.get() {
-            return Ok(input);
+    /// The input (a shared handle), loaded if it is not yet.
+    fn get(&self) -> Result<VolumeInput, C::Error> {
+        if let Some(input) = self.input.borrow().as_ref() {
+            return Ok(input.clone());
         }
+        let input = self.load()?;
+        *self.input.borrow_mut() = Some(input.clone());
+        Ok(input)
+    }
+
+    fn load(&self) -> Result<VolumeInput, C::Error> {
         let t = Instant::now();
         let loaded = self.hook.load()?;
         if loaded.origin != Origin::Given {
-            self.load_ms.set(ms(t));
+            self.load_ms.set(self.load_ms.get() + ms(t));
         }
         self.origin.set(Some(loaded.origin));
-        Ok(self.input.get_or_init(|| loaded.input))
+        Ok(loaded.input)
+    }
+
+    /// The cubic input taken out, for a stage after which the job reads it no further,
+    /// when it is cubic and `wanted` says so; None (and the input kept) otherwise.
+    fn take_cubic(
+        &self,
+        wanted: impl FnOnce(&CubicVolume) -> bool,
+    ) -> Result<Option<Arc<CubicVolume>>, C::Error> {
+        let input = match self.input.borrow_mut().take() {
+            Some(input) => input,
+            None => self.load()?,
+        };
+        match input {
+            VolumeInput::Cubic(v) if wanted(&v) => Ok(Some(v)),
+            other => {
+                *self.input.borrow_mut() = Some(other);
+                Ok(None)
+            }
+        }
     }
 
     /// Runs `stage` through the cache: its value, and its own time (0 when cached, the
@@ -267,11 +327,11 @@ impl<'c, C: CacheHook> LazyInput<'c, C> {
         stage: Stage,
         key: &str,
         cached: &mut Vec<String>,
-        compute: impl FnOnce(&VolumeInput) -> Result<T, C::Error>,
+        compute: impl FnOnce(&Self) -> Result<T, C::Error>,
     ) -> Result<(Arc<T>, f64), C::Error> {
         let loaded_before = self.load_ms.get();
         let t = Instant::now();
-        let (value, hit) = self.hook.stage(stage, key, || compute(self.get()?))?;
+        let (value, hit) = self.hook.stage(stage, key, || compute(self))?;
         if hit {
             cached.push(stage.name().to_string());
             return Ok((value, 0.0));
@@ -307,23 +367,27 @@ pub fn run_stages<C: CacheHook>(
     // A stage value without samples is another value than one with them.
     let resample_key = format!("{lattice_key}:{}", if sides_only { "sides" } else { "all" });
     let (lattice, resample_ms) =
-        input.stage(Stage::Resample, &resample_key, &mut cached, |input| {
+        input.stage(Stage::Resample, &resample_key, &mut cached, |lazy| {
             let keep_going = || progress(0.0);
             let cancel = Cancel::new(&keep_going);
-            if let (true, VolumeInput::Cubic(v)) = (sides_only, input) {
-                if let Some((placement, spline)) =
-                    hook.install(|| spline_on_lattice(v, scene, cancel))?
-                {
-                    return Ok(LatticeStage {
-                        samples: LatticeSamples::Deferred {
-                            placement,
-                            spline: Arc::new(spline),
-                        },
-                        skipped: Some(SKIP_SIDES_ONLY.into()),
-                    });
-                }
+            // The surface stage then reads the spline alone: the input is handed to it.
+            let taken = match sides_only {
+                true => lazy.take_cubic(|v| !lattice_is_input_grid(v, scene))?,
+                false => None,
+            };
+            if let Some(v) = taken {
+                let (placement, spline) =
+                    hook.install(|| spline_on_lattice_taking(v, scene, cancel))?;
+                return Ok(LatticeStage {
+                    samples: LatticeSamples::Deferred {
+                        placement,
+                        spline: Arc::new(spline),
+                    },
+                    skipped: Some(SKIP_SIDES_ONLY.into()),
+                });
             }
-            let on = hook.install(|| lattice_volume(input, scene, cancel))?;
+            let input = lazy.get()?;
+            let on = hook.install(|| lattice_volume(&input, scene, cancel))?;
             Ok(LatticeStage {
                 samples: LatticeSamples::Resampled {
                     volume: on.volume,
@@ -341,21 +405,21 @@ pub fn run_stages<C: CacheHook>(
         scene.surface.offset,
         scene.surface.reconstruction_on(scene.lattice.kind).name()
     );
-    let (surface, surface_ms) =
-        input.stage(Stage::Surface, &surface_key, &mut cached, |input| {
-            let keep_going = || progress(0.2);
-            let cancel = Cancel::new(&keep_going);
-            let (surface, sides) = hook.install(|| match &lattice.samples {
-                LatticeSamples::Resampled { volume, spline } => {
-                    build_surface(input, volume, spline.as_ref(), scene, cancel).map(|s| (s, None))
-                }
-                LatticeSamples::Deferred { placement, spline } => {
-                    build_surface_on_sides(input, placement, spline, scene, cancel)
-                        .map(|(s, counts)| (s, Some(counts)))
-                }
-            })?;
-            Ok(SurfaceStage { surface, sides })
-        })?;
+    let (surface, surface_ms) = input.stage(Stage::Surface, &surface_key, &mut cached, |lazy| {
+        let keep_going = || progress(0.2);
+        let cancel = Cancel::new(&keep_going);
+        let (surface, sides) = match &lattice.samples {
+            LatticeSamples::Resampled { volume, spline } => {
+                let input = lazy.get()?;
+                hook.install(|| build_surface(&input, volume, spline.as_ref(), scene, cancel))
+                    .map(|s| (s, None))
+            }
+            LatticeSamples::Deferred { placement, spline } => hook
+                .install(|| build_surface_on_sides(placement, spline, scene, cancel))
+                .map(|(s, counts)| (s, Some(counts))),
+        }?;
+        Ok(SurfaceStage { surface, sides })
+    })?;
     timings.surface = surface_ms;
     check(0.4)?;
 
@@ -398,13 +462,14 @@ pub fn run_stages<C: CacheHook>(
 
 /// `run` on an input the caller loaded in `load_ms`: the time is the job's `load` and
 /// counts in its `total` (the command line reads the file before the stages run).
+/// The input is handed over: a stage after which nothing reads it may reuse its buffers.
 pub fn run_loaded(
     scene: &Scene,
-    input: &VolumeInput,
+    input: VolumeInput,
     load_ms: f64,
     progress: Progress<'_>,
 ) -> Result<JobOutput, JobError> {
-    let mut output = run(scene, input, progress)?;
+    let mut output = run_stages(scene, &NoCache::owning(input), progress)?;
     output.stats.timings_ms.load = load_ms;
     output.stats.timings_ms.total += load_ms;
     Ok(output)

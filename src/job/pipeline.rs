@@ -92,6 +92,12 @@ pub fn needs_sides_only(scene: &Scene) -> bool {
     scene.surface.estimator == Estimator::Gradient && scene.surface.offset == 0.0
 }
 
+/// Whether the scene's lattice over `volume` is the input grid itself (CC at density 1
+/// over isotropic spacing): its samples are copied, no spline is needed to resample.
+pub fn lattice_is_input_grid(volume: &CubicVolume, scene: &Scene) -> bool {
+    coincides_with_input(scene.lattice.kind, scene.lattice.density, volume.spacing)
+}
+
 /// A cubic input's interpolating spline and the scene's lattice over it, its samples left
 /// for the surface stage to threshold where the surface can be; None when the lattice is
 /// the input grid itself (the samples are copied, nothing to save).
@@ -100,13 +106,25 @@ pub fn spline_on_lattice(
     scene: &Scene,
     cancel: Cancel<'_>,
 ) -> Result<Option<(Placement, BSpline)>, JobError> {
-    let (kind, density) = (scene.lattice.kind, scene.lattice.density);
-    if coincides_with_input(kind, density, volume.spacing) {
+    if lattice_is_input_grid(volume, scene) {
         return Ok(None);
     }
-    let placement = resampling_placement(volume, kind, density)?;
+    let placement = resampling_placement(volume, scene.lattice.kind, scene.lattice.density)?;
     let spline = BSpline::interpolate_with(volume, cancel)?;
     Ok(Some((placement, spline)))
+}
+
+/// `spline_on_lattice` of an input the job reads no further (the lattice not its grid):
+/// the coefficients take the samples' buffer when nothing else holds the volume
+/// (`BSpline::interpolate_shared`), so a one-shot job never holds both.
+pub fn spline_on_lattice_taking(
+    volume: Arc<CubicVolume>,
+    scene: &Scene,
+    cancel: Cancel<'_>,
+) -> Result<(Placement, BSpline), JobError> {
+    let placement = resampling_placement(&volume, scene.lattice.kind, scene.lattice.density)?;
+    let spline = BSpline::interpolate_shared(volume, cancel)?;
+    Ok((placement, spline))
 }
 
 /// Why the resample stage of `spline_on_lattice` evaluated nothing.
@@ -115,19 +133,20 @@ pub const SKIP_SIDES_ONLY: &str = "the surface reads only the samples' sides of 
 
 /// The surface of a cubic input on `placement` from its `spline`, the lattice samples
 /// thresholded block by block (`needs_sides_only` scenes), with the thresholding's counts.
+/// The input itself is not read: its box is the spline's.
 pub fn build_surface_on_sides(
-    input: &VolumeInput,
     placement: &Placement,
     spline: &Arc<BSpline>,
     scene: &Scene,
     cancel: Cancel<'_>,
 ) -> Result<(Surface, ThresholdCounts), JobError> {
-    let iso = scene.iso_on(input.synthetic());
+    // A cubic input is samples: no analytic volume gives its iso.
+    let iso = scene.iso_on(None);
     let sides = threshold_on_lattice(spline, placement, iso, cancel)?;
     let params = SurfaceParams {
         iso,
         offset: 0.0,
-        world_max: input.world_max(),
+        world_max: spline.world_max(),
     };
     let a = placement.lattice.spacing();
     let r = Reconstruction::new(spline.clone(), iso, params.world_max, a);

@@ -127,8 +127,7 @@ fn a_thresholded_input_renders_the_frame_of_the_whole_resampling() {
             .unwrap()
             .expect("not the input grid");
         let (sparse, counts) =
-            build_surface_on_sides(&input, &placement, &Arc::new(spline), &scene, Cancel::NEVER)
-                .unwrap();
+            build_surface_on_sides(&placement, &Arc::new(spline), &scene, Cancel::NEVER).unwrap();
         // Small as it is, a third of its blocks lie wholly on one side.
         assert!(
             4 * counts.evaluated < 3 * placement.layout.len(),

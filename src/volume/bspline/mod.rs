@@ -22,6 +22,8 @@ pub use kernel::{derivative_weights, locate, mirror, weights, Tap};
 pub use prefilter::POLE;
 pub use separable::{evaluate_product_grid, ProductGrid};
 
+use std::sync::Arc;
+
 use super::{Cancel, CubicVolume, VolumeError};
 
 /// Interpolating cubic B-spline coefficients of a volume, with its grid geometry.
@@ -86,8 +88,48 @@ impl BSpline {
         })
     }
 
+    /// `interpolate_with` of a volume nothing reads afterwards: the coefficients are
+    /// computed in its samples' own buffer, so the two are never held at once. The same
+    /// coefficients as `interpolate_with`; on an error the samples are gone.
+    pub fn interpolate_owned(
+        volume: CubicVolume,
+        cancel: Cancel<'_>,
+    ) -> Result<BSpline, VolumeError> {
+        check_volume(&volume)?;
+        let CubicVolume {
+            dims,
+            spacing,
+            data: mut coefficients,
+            ..
+        } = volume;
+        prefilter::prefilter(&mut coefficients, dims, cancel)?;
+        Ok(BSpline {
+            dims,
+            spacing,
+            per_spacing: spacing.map(|s| 1.0 / s),
+            coefficients,
+        })
+    }
+
+    /// `interpolate_owned` when `volume` has no other holder; otherwise `interpolate_with`
+    /// on a copy, so whoever else holds it (a cache) keeps its samples unchanged.
+    pub fn interpolate_shared(
+        volume: Arc<CubicVolume>,
+        cancel: Cancel<'_>,
+    ) -> Result<BSpline, VolumeError> {
+        match Arc::try_unwrap(volume) {
+            Ok(only) => BSpline::interpolate_owned(only, cancel),
+            Err(shared) => BSpline::interpolate_with(&shared, cancel),
+        }
+    }
+
     pub fn dims(&self) -> [usize; 3] {
         self.dims
+    }
+
+    /// The world box [0, (n−1)·s] per axis, as `CubicVolume::world_max` of its samples.
+    pub fn world_max(&self) -> [f64; 3] {
+        [0, 1, 2].map(|a| (self.dims[a].saturating_sub(1)) as f64 * self.spacing[a])
     }
 
     pub fn spacing(&self) -> [f64; 3] {
@@ -340,6 +382,30 @@ mod tests {
             checked.coefficients,
             BSpline::interpolate(&v).unwrap().coefficients
         );
+    }
+
+    #[test]
+    fn coefficients_in_the_samples_buffer_are_those_of_a_copy() {
+        let v = volume([11, 9, 7], [0.5, 1.0, 2.0], |w| {
+            ((w[0] * 3.1 + w[1] * 1.7 + w[2]).sin() * 50.0).round()
+        });
+        let copied = BSpline::interpolate(&v).unwrap();
+        let samples = v.data.clone();
+        let owned = BSpline::interpolate_owned(v.clone(), Cancel::NEVER).unwrap();
+        assert_eq!(owned, copied);
+        // A sole holder gives its buffer; a shared volume is copied and left as it was.
+        let only = Arc::new(v.clone());
+        let buffer = only.data.as_ptr();
+        let spline = BSpline::interpolate_shared(only, Cancel::NEVER).unwrap();
+        assert_eq!(spline.coefficients().as_ptr(), buffer);
+        assert_eq!(spline, copied);
+        let shared = Arc::new(v);
+        let kept = shared.clone();
+        let spline = BSpline::interpolate_shared(shared, Cancel::NEVER).unwrap();
+        assert_eq!(spline, copied);
+        assert_ne!(spline.coefficients().as_ptr(), kept.data.as_ptr());
+        assert_eq!(kept.data, samples);
+        assert_eq!(copied.world_max(), kept.world_max());
     }
 
     #[test]
