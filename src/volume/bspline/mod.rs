@@ -39,6 +39,29 @@ pub struct BSpline {
 /// Checks what the spline needs of a volume: dims ≥ 1 matching the data, finite spacing
 /// > 0 and finite samples (one NaN would spread along every line through it).
 pub fn check_volume(volume: &CubicVolume) -> Result<(), VolumeError> {
+    check_shape(volume)?;
+    let dims = volume.dims;
+    // A branch-free scan first (it vectorises); the position only when something is wrong.
+    let all_finite = volume.data.iter().fold(true, |ok, v| ok & v.is_finite());
+    if !all_finite {
+        let i = volume.data.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        return Err(non_finite(&volume.data, dims, i));
+    }
+    Ok(())
+}
+
+/// The error of the non-finite sample at linear index `i` of an x-fastest grid.
+fn non_finite(data: &[f32], dims: [usize; 3], i: usize) -> VolumeError {
+    let (x, rest) = (i % dims[0], i / dims[0]);
+    VolumeError::NonFiniteSample {
+        at: [x, rest % dims[1], rest / dims[1]],
+        value: data[i],
+    }
+}
+
+/// `check_volume` but for the samples' finiteness, which the prefilter checks slab by
+/// slab as it reads them.
+fn check_shape(volume: &CubicVolume) -> Result<(), VolumeError> {
     let dims = volume.dims;
     let count = dims.iter().try_fold(1usize, |acc, &d| acc.checked_mul(d));
     if dims.contains(&0) || count != Some(volume.data.len()) {
@@ -53,17 +76,21 @@ pub fn check_volume(volume: &CubicVolume) -> Result<(), VolumeError> {
             volume.spacing
         )));
     }
-    // A branch-free scan first (it vectorises); the position only when something is wrong.
-    let all_finite = volume.data.iter().fold(true, |ok, v| ok & v.is_finite());
-    if !all_finite {
-        let i = volume.data.iter().position(|v| !v.is_finite()).unwrap_or(0);
-        let (x, rest) = (i % dims[0], i / dims[0]);
-        return Err(VolumeError::NonFiniteSample {
-            at: [x, rest % dims[1], rest / dims[1]],
-            value: volume.data[i],
-        });
-    }
     Ok(())
+}
+
+/// Prefilters `data` (samples of a grid of `dims`) into coefficients, refusing the first
+/// non-finite sample (`data` is then partly filtered).
+fn prefilter_finite(
+    data: &mut [f32],
+    dims: [usize; 3],
+    cancel: Cancel<'_>,
+) -> Result<(), VolumeError> {
+    match prefilter::prefilter(data, dims, cancel) {
+        Ok(()) => Ok(()),
+        Err(prefilter::Refused::Cancelled(c)) => Err(c.into()),
+        Err(prefilter::Refused::NonFinite(i)) => Err(non_finite(data, dims, i)),
+    }
 }
 
 impl BSpline {
@@ -77,9 +104,9 @@ impl BSpline {
         volume: &CubicVolume,
         cancel: Cancel<'_>,
     ) -> Result<BSpline, VolumeError> {
-        check_volume(volume)?;
+        check_shape(volume)?;
         let mut coefficients = volume.data.clone();
-        prefilter::prefilter(&mut coefficients, volume.dims, cancel)?;
+        prefilter_finite(&mut coefficients, volume.dims, cancel)?;
         Ok(BSpline {
             dims: volume.dims,
             spacing: volume.spacing,
@@ -95,14 +122,14 @@ impl BSpline {
         volume: CubicVolume,
         cancel: Cancel<'_>,
     ) -> Result<BSpline, VolumeError> {
-        check_volume(&volume)?;
+        check_shape(&volume)?;
         let CubicVolume {
             dims,
             spacing,
             data: mut coefficients,
             ..
         } = volume;
-        prefilter::prefilter(&mut coefficients, dims, cancel)?;
+        prefilter_finite(&mut coefficients, dims, cancel)?;
         Ok(BSpline {
             dims,
             spacing,
@@ -513,6 +540,16 @@ mod tests {
         let err = BSpline::interpolate(&nan).unwrap_err();
         assert!(
             matches!(err, VolumeError::NonFiniteSample { at: [1, 0, 1], .. }),
+            "{err}"
+        );
+        // The first in x-fastest order of several, whichever slab is filtered first.
+        let mut many = CubicVolume::new([3, 2, 9], [1.0; 3], vec![1.0; 54]);
+        many.data[6 * 8 + 1] = f32::INFINITY;
+        many.data[6 * 3 + 4] = f32::NAN;
+        many.data[6 * 3 + 5] = f32::NAN;
+        let err = BSpline::interpolate_owned(many, Cancel::NEVER).unwrap_err();
+        assert!(
+            matches!(err, VolumeError::NonFiniteSample { at: [1, 1, 3], .. }),
             "{err}"
         );
         let mut flat = ok;

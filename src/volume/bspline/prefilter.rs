@@ -177,16 +177,50 @@ fn z_lanes(nx: usize, nz: usize) -> usize {
     (FLOATS / nz.max(1)).max(16).min(nx)
 }
 
+/// Why the prefilter stopped.
+#[derive(Debug, PartialEq)]
+pub(super) enum Refused {
+    Cancelled(Cancelled),
+    /// The linear index of the first sample that is NaN or infinite (one would spread
+    /// along every line through it).
+    NonFinite(usize),
+}
+
+impl From<Cancelled> for Refused {
+    fn from(c: Cancelled) -> Self {
+        Refused::Cancelled(c)
+    }
+}
+
 /// Turns samples (x fastest, dims all ≥ 1, len = nx·ny·nz) into interpolating cubic
-/// B-spline coefficients in place: x and y slab by slab, then z, each pass parallel,
-/// asking `cancel` before each of the two passes (a pass over a large volume is a
-/// fraction of a second); a cancelled prefilter leaves `data` half filtered.
-pub fn prefilter(data: &mut [f32], dims: [usize; 3], cancel: Cancel<'_>) -> Result<(), Cancelled> {
+/// B-spline coefficients in place: x and y slab by slab (each slab checked for finite
+/// samples as it is first read), then z, each pass parallel, asking `cancel` before each
+/// of the two passes (a pass over a large volume is a fraction of a second). A refused
+/// prefilter leaves `data` partly filtered, the slab of the first non-finite sample not.
+pub(super) fn prefilter(
+    data: &mut [f32],
+    dims: [usize; 3],
+    cancel: Cancel<'_>,
+) -> Result<(), Refused> {
     let [nx, ny, nz] = dims;
     cancel.check()?;
-    if nx > 1 || ny > 1 {
-        data.par_chunks_mut(nx * ny)
-            .for_each_init(Scratch::default, |s, slab| filter_slab_xy(slab, nx, s));
+    let plane = nx * ny;
+    let first_bad_slab = data
+        .par_chunks_mut(plane)
+        .enumerate()
+        .map_init(Scratch::default, |s, (k, slab)| {
+            let finite = slab.iter().fold(true, |ok, v| ok & v.is_finite());
+            if finite {
+                filter_slab_xy(slab, nx, s);
+            }
+            (!finite).then_some(k)
+        })
+        .flatten()
+        .min();
+    if let Some(k) = first_bad_slab {
+        let slab = &data[k * plane..(k + 1) * plane];
+        let at = slab.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        return Err(Refused::NonFinite(k * plane + at));
     }
     cancel.check()?;
     if nz > 1 {
