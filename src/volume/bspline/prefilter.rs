@@ -129,8 +129,9 @@ fn filter_lines<L: Lines>(lines: &mut L, acc: &mut Vec<f32>) {
 }
 
 /// Rows of a slab transposed together for the x pass: their samples become the lanes of
-/// one vectorised recursion, in a scratch block that stays in the first-level cache.
-const X_ROWS: usize = 16;
+/// one vectorised recursion, in a scratch block that stays in cache (32 KB for rows of
+/// 256).
+const X_ROWS: usize = 32;
 
 /// Per-thread scratch of the x and y passes.
 #[derive(Default)]
@@ -147,8 +148,8 @@ fn filter_slab_xy(slab: &mut [f32], nx: usize, s: &mut Scratch) {
             s.block.clear();
             s.block.resize(nx * r, 0.0);
             for (j, row) in rows.chunks_exact(nx).enumerate() {
-                for (i, v) in row.iter().enumerate() {
-                    s.block[i * r + j] = *v;
+                for (b, v) in s.block[j..].iter_mut().step_by(r).zip(row) {
+                    *b = *v;
                 }
             }
             filter_lines(
@@ -159,8 +160,8 @@ fn filter_slab_xy(slab: &mut [f32], nx: usize, s: &mut Scratch) {
                 &mut s.acc,
             );
             for (j, row) in rows.chunks_exact_mut(nx).enumerate() {
-                for (i, v) in row.iter_mut().enumerate() {
-                    *v = s.block[i * r + j];
+                for (v, b) in row.iter_mut().zip(s.block[j..].iter().step_by(r)) {
+                    *v = *b;
                 }
             }
         }
