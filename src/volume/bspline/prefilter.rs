@@ -85,17 +85,23 @@ fn filter_lines<L: Lines>(lines: &mut L, acc: &mut Vec<f32>) {
     let z_last = POLE.powi(m as i32 - 1);
     acc.clear();
     acc.extend(lines.line(0).iter().map(|&s| GAIN * s));
+    // A weight that is 0 in f32 (z^k underflows past k ≈ 80) adds ±0 to every lane: the
+    // line is not read for it, so a long line costs about 80 reads here, not m.
     let c = z_last as f32;
-    acc.iter_mut()
-        .zip(lines.line(m - 1))
-        .for_each(|(a, &s)| *a += c * (GAIN * s));
+    if c != 0.0 {
+        acc.iter_mut()
+            .zip(lines.line(m - 1))
+            .for_each(|(a, &s)| *a += c * (GAIN * s));
+    }
     let mut zk = POLE;
     let mut z_mirror = z_last * z_last / POLE;
     for k in 1..m - 1 {
         let c = (zk + z_mirror) as f32;
-        acc.iter_mut()
-            .zip(lines.line(k))
-            .for_each(|(a, &s)| *a += c * (GAIN * s));
+        if c != 0.0 {
+            acc.iter_mut()
+                .zip(lines.line(k))
+                .for_each(|(a, &s)| *a += c * (GAIN * s));
+        }
         zk *= POLE;
         z_mirror /= POLE;
     }
@@ -171,7 +177,7 @@ fn filter_slab_xy(slab: &mut [f32], nx: usize, s: &mut Scratch) {
 }
 
 /// Lanes of the z pass filtered together: the rows of one y along z, this many samples
-/// wide, fill about a quarter of a second-level cache, so the pass's three sweeps over
+/// wide, fill about half a second-level cache (256 KB), so the pass's three sweeps over
 /// them read memory once.
 fn z_lanes(nx: usize, nz: usize) -> usize {
     const FLOATS: usize = 64 * 1024;
@@ -418,6 +424,8 @@ mod tests {
 
     #[test]
     fn the_passes_in_place_give_the_bits_of_copied_lines() {
+        // Lines of up to 70 samples read every sample for the causal initial value; of
+        // 130 to 300, only those whose weight is not 0 in f32.
         for dims in [
             [1, 1, 1],
             [7, 1, 1],
@@ -426,6 +434,12 @@ mod tests {
             [33, 17, 2],
             [5, 40, 9],
             [19, 3, 70],
+            [150, 2, 3],
+            [3, 2, 200],
+            [4, 130, 2],
+            // Rows of 300 along z are filtered in two blocks of lanes.
+            [300, 300, 1],
+            [300, 1, 300],
         ] {
             let n = dims.iter().product::<usize>();
             let samples: Vec<f32> = (0..n)
