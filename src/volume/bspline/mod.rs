@@ -22,6 +22,8 @@ pub use kernel::{derivative_weights, locate, mirror, weights, Tap};
 pub use prefilter::POLE;
 pub use separable::{evaluate_product_grid, ProductGrid};
 
+use std::sync::Arc;
+
 use super::{Cancel, CubicVolume, VolumeError};
 
 /// Interpolating cubic B-spline coefficients of a volume, with its grid geometry.
@@ -37,6 +39,29 @@ pub struct BSpline {
 /// Checks what the spline needs of a volume: dims ≥ 1 matching the data, finite spacing
 /// > 0 and finite samples (one NaN would spread along every line through it).
 pub fn check_volume(volume: &CubicVolume) -> Result<(), VolumeError> {
+    check_shape(volume)?;
+    let dims = volume.dims;
+    // A branch-free scan first (it vectorises); the position only when something is wrong.
+    let all_finite = volume.data.iter().fold(true, |ok, v| ok & v.is_finite());
+    if !all_finite {
+        let i = volume.data.iter().position(|v| !v.is_finite()).unwrap_or(0);
+        return Err(non_finite(&volume.data, dims, i));
+    }
+    Ok(())
+}
+
+/// The error of the non-finite sample at linear index `i` of an x-fastest grid.
+fn non_finite(data: &[f32], dims: [usize; 3], i: usize) -> VolumeError {
+    let (x, rest) = (i % dims[0], i / dims[0]);
+    VolumeError::NonFiniteSample {
+        at: [x, rest % dims[1], rest / dims[1]],
+        value: data[i],
+    }
+}
+
+/// `check_volume` but for the samples' finiteness, which the prefilter checks slab by
+/// slab as it reads them.
+fn check_shape(volume: &CubicVolume) -> Result<(), VolumeError> {
     let dims = volume.dims;
     let count = dims.iter().try_fold(1usize, |acc, &d| acc.checked_mul(d));
     if dims.contains(&0) || count != Some(volume.data.len()) {
@@ -51,17 +76,21 @@ pub fn check_volume(volume: &CubicVolume) -> Result<(), VolumeError> {
             volume.spacing
         )));
     }
-    // A branch-free scan first (it vectorises); the position only when something is wrong.
-    let all_finite = volume.data.iter().fold(true, |ok, v| ok & v.is_finite());
-    if !all_finite {
-        let i = volume.data.iter().position(|v| !v.is_finite()).unwrap_or(0);
-        let (x, rest) = (i % dims[0], i / dims[0]);
-        return Err(VolumeError::NonFiniteSample {
-            at: [x, rest % dims[1], rest / dims[1]],
-            value: volume.data[i],
-        });
-    }
     Ok(())
+}
+
+/// Prefilters `data` (samples of a grid of `dims`) into coefficients, refusing the first
+/// non-finite sample (`data` is then partly filtered).
+fn prefilter_finite(
+    data: &mut [f32],
+    dims: [usize; 3],
+    cancel: Cancel<'_>,
+) -> Result<(), VolumeError> {
+    match prefilter::prefilter(data, dims, cancel) {
+        Ok(()) => Ok(()),
+        Err(prefilter::Refused::Cancelled(c)) => Err(c.into()),
+        Err(prefilter::Refused::NonFinite(i)) => Err(non_finite(data, dims, i)),
+    }
 }
 
 impl BSpline {
@@ -75,9 +104,9 @@ impl BSpline {
         volume: &CubicVolume,
         cancel: Cancel<'_>,
     ) -> Result<BSpline, VolumeError> {
-        check_volume(volume)?;
+        check_shape(volume)?;
         let mut coefficients = volume.data.clone();
-        prefilter::prefilter(&mut coefficients, volume.dims, cancel)?;
+        prefilter_finite(&mut coefficients, volume.dims, cancel)?;
         Ok(BSpline {
             dims: volume.dims,
             spacing: volume.spacing,
@@ -86,8 +115,48 @@ impl BSpline {
         })
     }
 
+    /// `interpolate_with` of a volume nothing reads afterwards: the coefficients are
+    /// computed in its samples' own buffer, so the two are never held at once. The same
+    /// coefficients as `interpolate_with`; on an error the samples are gone.
+    pub fn interpolate_owned(
+        volume: CubicVolume,
+        cancel: Cancel<'_>,
+    ) -> Result<BSpline, VolumeError> {
+        check_shape(&volume)?;
+        let CubicVolume {
+            dims,
+            spacing,
+            data: mut coefficients,
+            ..
+        } = volume;
+        prefilter_finite(&mut coefficients, dims, cancel)?;
+        Ok(BSpline {
+            dims,
+            spacing,
+            per_spacing: spacing.map(|s| 1.0 / s),
+            coefficients,
+        })
+    }
+
+    /// `interpolate_owned` when `volume` has no other holder; otherwise `interpolate_with`
+    /// on a copy, so whoever else holds it (a cache) keeps its samples unchanged.
+    pub fn interpolate_shared(
+        volume: Arc<CubicVolume>,
+        cancel: Cancel<'_>,
+    ) -> Result<BSpline, VolumeError> {
+        match Arc::try_unwrap(volume) {
+            Ok(only) => BSpline::interpolate_owned(only, cancel),
+            Err(shared) => BSpline::interpolate_with(&shared, cancel),
+        }
+    }
+
     pub fn dims(&self) -> [usize; 3] {
         self.dims
+    }
+
+    /// The world box [0, (n−1)·s] per axis, as `CubicVolume::world_max` of its samples.
+    pub fn world_max(&self) -> [f64; 3] {
+        [0, 1, 2].map(|a| (self.dims[a].saturating_sub(1)) as f64 * self.spacing[a])
     }
 
     pub fn spacing(&self) -> [f64; 3] {
@@ -343,6 +412,30 @@ mod tests {
     }
 
     #[test]
+    fn coefficients_in_the_samples_buffer_are_those_of_a_copy() {
+        let v = volume([11, 9, 7], [0.5, 1.0, 2.0], |w| {
+            ((w[0] * 3.1 + w[1] * 1.7 + w[2]).sin() * 50.0).round()
+        });
+        let copied = BSpline::interpolate(&v).unwrap();
+        let samples = v.data.clone();
+        let owned = BSpline::interpolate_owned(v.clone(), Cancel::NEVER).unwrap();
+        assert_eq!(owned, copied);
+        // A sole holder gives its buffer; a shared volume is copied and left as it was.
+        let only = Arc::new(v.clone());
+        let buffer = only.data.as_ptr();
+        let spline = BSpline::interpolate_shared(only, Cancel::NEVER).unwrap();
+        assert_eq!(spline.coefficients().as_ptr(), buffer);
+        assert_eq!(spline, copied);
+        let shared = Arc::new(v);
+        let kept = shared.clone();
+        let spline = BSpline::interpolate_shared(shared, Cancel::NEVER).unwrap();
+        assert_eq!(spline, copied);
+        assert_ne!(spline.coefficients().as_ptr(), kept.data.as_ptr());
+        assert_eq!(kept.data, samples);
+        assert_eq!(copied.world_max(), kept.world_max());
+    }
+
+    #[test]
     fn passes_through_the_samples_of_a_rough_volume() {
         let dims = [9, 7, 5];
         let spacing = [0.5, 1.0, 2.0];
@@ -447,6 +540,16 @@ mod tests {
         let err = BSpline::interpolate(&nan).unwrap_err();
         assert!(
             matches!(err, VolumeError::NonFiniteSample { at: [1, 0, 1], .. }),
+            "{err}"
+        );
+        // The first in x-fastest order of several, whichever slab is filtered first.
+        let mut many = CubicVolume::new([3, 2, 9], [1.0; 3], vec![1.0; 54]);
+        many.data[6 * 8 + 1] = f32::INFINITY;
+        many.data[6 * 3 + 4] = f32::NAN;
+        many.data[6 * 3 + 5] = f32::NAN;
+        let err = BSpline::interpolate_owned(many, Cancel::NEVER).unwrap_err();
+        assert!(
+            matches!(err, VolumeError::NonFiniteSample { at: [1, 1, 3], .. }),
             "{err}"
         );
         let mut flat = ok;
