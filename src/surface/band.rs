@@ -14,6 +14,7 @@
 //! bricks it shares with its neighbours (`SurfaceBand::bytes` counts it, and
 //! `cargo bench --bench surface` reports it).
 
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::OnceLock;
 
 use rayon::prelude::*;
@@ -81,28 +82,46 @@ pub struct SurfaceBand {
 impl SurfaceBand {
     /// A band of the points `keys` of a `kind` lattice, in any order and repeated or not,
     /// whose coefficients are set later (`set_coefficients`); until then `coefficient`
-    /// answers None.
-    pub fn without_coefficients(kind: LatticeKind, keys: &[BandKey]) -> Self {
+    /// answers None. The keys are dropped once placed (each point is rebuilt from its
+    /// place), so a large band's placing holds its points once.
+    pub fn without_coefficients(kind: LatticeKind, keys: Vec<BandKey>) -> Self {
         Self::placed(kind, keys)
     }
 
-    /// The band's points brick by brick, each brick's in its slot-table order: the slot
-    /// tables themselves order the points, a counting sort linear in the points, in
-    /// parallel over layers of bricks.
-    fn placed(kind: LatticeKind, keys: &[BandKey]) -> Self {
+    /// The band's points brick by brick, each brick's in its slot-table order: a bit per
+    /// place of every brick's table marks the points (repeats fall together), and the
+    /// marked places in brick order are the slot order; linear in the points, in
+    /// parallel, holding the keys only until they are marked.
+    fn placed(kind: LatticeKind, keys: Vec<BandKey>) -> Self {
         let shift = kind.coset_stride().trailing_zeros();
         let side = BRICK_CUBES << shift;
-        let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
-        for &k in keys {
-            let p = unpack(k);
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a]);
-                hi[a] = hi[a].max(p[a]);
-            }
-        }
-        if keys.is_empty() {
-            (lo, hi) = ([0; 3], [0; 3]);
-        }
+        let (lo, hi) = keys
+            .par_iter()
+            .with_min_len(1 << 14)
+            .fold(
+                || ([i64::MAX; 3], [i64::MIN; 3]),
+                |(lo, hi), &k| {
+                    let p = unpack(k);
+                    (
+                        [0, 1, 2].map(|a| lo[a].min(p[a])),
+                        [0, 1, 2].map(|a| hi[a].max(p[a])),
+                    )
+                },
+            )
+            .reduce(
+                || ([i64::MAX; 3], [i64::MIN; 3]),
+                |(l0, h0), (l1, h1)| {
+                    (
+                        [0, 1, 2].map(|a| l0[a].min(l1[a])),
+                        [0, 1, 2].map(|a| h0[a].max(h1[a])),
+                    )
+                },
+            );
+        let (lo, hi) = if keys.is_empty() {
+            ([0; 3], [0; 3])
+        } else {
+            (lo, hi)
+        };
         let origin = lo.map(|c| c.div_euclid(side) * side);
         let dims = [0, 1, 2].map(|a| ((hi[a] - origin[a]) / side + 1) as usize);
         let mut band = SurfaceBand {
@@ -115,81 +134,52 @@ impl SurfaceBand {
             bricks: vec![NONE; dims[0] * dims[1] * dims[2]],
             slots: Vec::new(),
         };
-        // In parallel: a band of a million points spends most of its placing here. Eight
-        // bytes a point (the brick table is indexed in u32 like the slots).
-        let places: Vec<(u32, u32)> = keys
-            .par_iter()
-            .with_min_len(1 << 14)
-            .map(|&k| {
-                let (brick, local) = band
-                    .place(unpack(k))
-                    .expect("every band point is in the grid");
-                (brick as u32, local as u32)
-            })
+        let per_brick = band.points_per_brick();
+        let words = per_brick / 64;
+        let marks: Vec<AtomicU64> = (0..band.bricks.len() * words)
+            .map(|_| AtomicU64::new(0))
             .collect();
-        // Occupied bricks numbered in brick order; each layer of bricks (along z) then
-        // holds a run of slot tables, filled and read in parallel over the layers.
-        let layer_bricks = dims[0] * dims[1];
-        let mut by_layer: Vec<Vec<u32>> = vec![Vec::new(); dims[2]];
-        for (i, &(brick, _)) in places.iter().enumerate() {
-            band.bricks[brick as usize] = 0;
-            by_layer[brick as usize / layer_bricks].push(i as u32);
-        }
-        let mut occupied = 0u32;
-        let mut layer_tables = vec![0usize; dims[2]];
-        for (z, layer) in band.bricks.chunks_mut(layer_bricks).enumerate() {
-            for b in layer.iter_mut().filter(|b| **b != NONE) {
-                *b = occupied;
-                occupied += 1;
-                layer_tables[z] += 1;
+        keys.par_iter().with_min_len(1 << 14).for_each(|&k| {
+            let (brick, local) = band
+                .place(unpack(k))
+                .expect("every band point is in the grid");
+            marks[brick * words + local / 64].fetch_or(1 << (local % 64), Ordering::Relaxed);
+        });
+        drop(keys);
+        let marks: Vec<u64> = marks.into_iter().map(AtomicU64::into_inner).collect();
+        // Occupied bricks numbered in brick order, with the slot of each one's first point.
+        let mut occupied = Vec::new();
+        let mut count = 0u32;
+        for (brick, ordinal) in band.bricks.iter_mut().enumerate() {
+            let points: u32 = marks[brick * words..][..words]
+                .iter()
+                .map(|w| w.count_ones())
+                .sum();
+            if points > 0 {
+                *ordinal = occupied.len() as u32;
+                occupied.push((brick, count));
+                count += points;
             }
         }
-        let per_brick = band.points_per_brick();
-        let mut slots = vec![NONE; occupied as usize * per_brick];
-        let mut runs = Vec::with_capacity(dims[2]);
-        let (mut rest, mut first) = (slots.as_mut_slice(), 0usize);
-        for &tables in &layer_tables {
-            let (run, tail) = rest.split_at_mut(tables * per_brick);
-            runs.push((run, first));
-            (rest, first) = (tail, first + tables);
-        }
-        // Each point's index in its slot (a repeated point keeps one), then the run's
-        // points counted.
-        let bricks = &band.bricks;
-        let counts: Vec<usize> = runs
-            .par_iter_mut()
-            .zip(&by_layer)
-            .map(|((run, first), points)| {
-                for &i in points {
-                    let (brick, local) = places[i as usize];
-                    run[(bricks[brick as usize] as usize - *first) * per_brick + local as usize] =
-                        i;
+        let mut slots = vec![NONE; occupied.len() * per_brick];
+        slots
+            .par_chunks_mut(per_brick)
+            .zip(&occupied)
+            .for_each(|(table, &(brick, first))| {
+                for (slot, local) in (first..).zip(marked(&marks[brick * words..][..words])) {
+                    table[local] = slot;
                 }
-                run.iter().filter(|s| **s != NONE).count()
+            });
+        let offsets = band.brick_offsets();
+        band.keys = occupied
+            .par_iter()
+            .flat_map_iter(|&(brick, _)| {
+                let corner = band.brick_corner(brick);
+                let offsets = &offsets;
+                marked(&marks[brick * words..][..words])
+                    .map(move |local| pack([0, 1, 2].map(|a| corner[a] + offsets[local][a])))
             })
             .collect();
-        let starts: Vec<usize> = counts
-            .iter()
-            .scan(0, |next, &c| {
-                let start = *next;
-                *next += c;
-                Some(start)
-            })
-            .collect();
-        // The slots numbered in table order, and the keys in that order.
-        let layer_keys: Vec<Vec<BandKey>> = runs
-            .into_par_iter()
-            .zip(starts)
-            .map(|((run, _), start)| {
-                let mut out = Vec::new();
-                for slot in run.iter_mut().filter(|s| **s != NONE) {
-                    out.push(keys[*slot as usize]);
-                    *slot = (start + out.len() - 1) as u32;
-                }
-                out
-            })
-            .collect();
-        band.keys = layer_keys.concat();
         band.slots = slots;
         band
     }
@@ -354,6 +344,20 @@ impl SurfaceBand {
     }
 }
 
+/// The set bits of `words`, in order.
+fn marked(words: &[u64]) -> impl Iterator<Item = usize> + '_ {
+    words.iter().enumerate().flat_map(|(w, &word)| {
+        let mut bits = word;
+        std::iter::from_fn(move || {
+            (bits != 0).then(|| {
+                let bit = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                w * 64 + bit
+            })
+        })
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -364,10 +368,10 @@ mod tests {
             .map(|i| [(i * 7) % 23, (i * 5) % 19, (i * 3) % 17].map(|c| 2 * c - 18))
             .collect();
         let mut keys: Vec<BandKey> = points.iter().map(|&p| pack(p)).collect();
-        let band = SurfaceBand::without_coefficients(LatticeKind::Cc, &keys);
+        let band = SurfaceBand::without_coefficients(LatticeKind::Cc, keys.clone());
         keys.reverse();
         keys.extend(keys.clone());
-        let again = SurfaceBand::without_coefficients(LatticeKind::Cc, &keys);
+        let again = SurfaceBand::without_coefficients(LatticeKind::Cc, keys.clone());
         assert_eq!(band.keys(), again.keys());
         let mut distinct = keys.clone();
         distinct.sort_unstable();
@@ -389,7 +393,7 @@ mod tests {
         for kind in [LatticeKind::Cc, LatticeKind::Bcc, LatticeKind::Fcc] {
             let s = kind.coset_stride();
             let keys = [pack([-3 * s, 2 * s, 0]), pack([5 * s, -4 * s, 9 * s])];
-            let band = SurfaceBand::without_coefficients(kind, &keys);
+            let band = SurfaceBand::without_coefficients(kind, keys.to_vec());
             let offsets = band.brick_offsets();
             assert_eq!(offsets.len(), band.brick_points());
             for brick in 0..band.brick_count() {

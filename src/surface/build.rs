@@ -99,7 +99,7 @@ impl Surface {
             params,
         };
         cancel.check()?;
-        let band = SurfaceBand::without_coefficients(lattice.kind, &band_keys(&classification));
+        let band = SurfaceBand::without_coefficients(lattice.kind, band_keys(&classification));
         let distances = estimator.distances(band.keys(), cancel)?;
         let offset = params.offset;
         let inradius = inradius(&lattice);
@@ -119,7 +119,7 @@ impl Surface {
                 inradius,
                 cancel,
             )?;
-            let band = SurfaceBand::without_coefficients(lattice.kind, &band_keys(&moved));
+            let band = SurfaceBand::without_coefficients(lattice.kind, band_keys(&moved));
             let distances = estimator.distances(band.keys(), cancel)?;
             let mut s = Self::from_distances(lattice, &moved, band, &distances, offset);
             s.reclassified = true;
@@ -234,7 +234,7 @@ impl Surface {
         classification: Classification,
         reconstruction: Reconstruction,
     ) -> Self {
-        let band = SurfaceBand::without_coefficients(lattice.kind, &band_keys(&classification));
+        let band = SurfaceBand::without_coefficients(lattice.kind, band_keys(&classification));
         Self::without_coefficients(lattice, &classification, band)
             .with_reconstruction(reconstruction)
     }
