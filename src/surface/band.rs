@@ -135,6 +135,7 @@ impl SurfaceBand {
             slots: Vec::new(),
         };
         let per_brick = band.points_per_brick();
+        // At most four words: 64 places a coset, at most four cosets (FCC).
         let words = per_brick / 64;
         let marks: Vec<AtomicU64> = (0..band.bricks.len() * words)
             .map(|_| AtomicU64::new(0))
@@ -146,15 +147,20 @@ impl SurfaceBand {
             marks[brick * words + local / 64].fetch_or(1 << (local % 64), Ordering::Relaxed);
         });
         drop(keys);
-        let marks: Vec<u64> = marks.into_iter().map(AtomicU64::into_inner).collect();
+        let mask = |brick: usize| -> [u64; 4] {
+            std::array::from_fn(|w| {
+                if w < words {
+                    marks[brick * words + w].load(Ordering::Relaxed)
+                } else {
+                    0
+                }
+            })
+        };
         // Occupied bricks numbered in brick order, with the slot of each one's first point.
         let mut occupied = Vec::new();
         let mut count = 0u32;
         for (brick, ordinal) in band.bricks.iter_mut().enumerate() {
-            let points: u32 = marks[brick * words..][..words]
-                .iter()
-                .map(|w| w.count_ones())
-                .sum();
+            let points: u32 = mask(brick).iter().map(|w| w.count_ones()).sum();
             if points > 0 {
                 *ordinal = occupied.len() as u32;
                 occupied.push((brick, count));
@@ -166,7 +172,7 @@ impl SurfaceBand {
             .par_chunks_mut(per_brick)
             .zip(&occupied)
             .for_each(|(table, &(brick, first))| {
-                for (slot, local) in (first..).zip(marked(&marks[brick * words..][..words])) {
+                for (slot, local) in (first..).zip(marked(mask(brick))) {
                     table[local] = slot;
                 }
             });
@@ -176,7 +182,7 @@ impl SurfaceBand {
             .flat_map_iter(|&(brick, _)| {
                 let corner = band.brick_corner(brick);
                 let offsets = &offsets;
-                marked(&marks[brick * words..][..words])
+                marked(mask(brick))
                     .map(move |local| pack([0, 1, 2].map(|a| corner[a] + offsets[local][a])))
             })
             .collect();
@@ -345,8 +351,8 @@ impl SurfaceBand {
 }
 
 /// The set bits of `words`, in order.
-fn marked(words: &[u64]) -> impl Iterator<Item = usize> + '_ {
-    words.iter().enumerate().flat_map(|(w, &word)| {
+fn marked(words: [u64; 4]) -> impl Iterator<Item = usize> {
+    words.into_iter().enumerate().flat_map(|(w, word)| {
         let mut bits = word;
         std::iter::from_fn(move || {
             (bits != 0).then(|| {
