@@ -4,10 +4,10 @@
 //! brick that holds none is on one side of the surface throughout (two points of a brick
 //! on both sides would be joined by a path of face neighbours inside it, and the step
 //! where the path crosses would be a band cell), so one bit says which. Every object point
-//! lies in the band's bounding box (from any object point, the last object point before
-//! leaving the object along an axis, either way, is a band cell), so outside the brick
-//! grid nothing is object. Memory: a bit per point of the band's bricks and a bit per
-//! brick, where a dense grid over the box would hold four bytes per sample.
+//! lies in the band's bounding box (the object point furthest along an axis, either way,
+//! has a face neighbour further still that is not object, so it is a band cell), so
+//! outside the brick grid nothing is object. Memory: a bit per point of the band's bricks
+//! and a bit per brick, where a dense grid over the box would hold four bytes per sample.
 
 use rayon::prelude::*;
 
