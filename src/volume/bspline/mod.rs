@@ -435,13 +435,17 @@ mod tests {
         assert_eq!(copied.world_max(), kept.world_max());
     }
 
+    /// Integer samples of a sine across the axes, amplitude 50: rough at the scale of a cell.
+    fn rough_volume(dims: [usize; 3], spacing: [f64; 3]) -> CubicVolume {
+        volume(dims, spacing, |w| {
+            ((w[0] * 3.1 + w[1] * 1.7 + w[2]).sin() * 50.0).round()
+        })
+    }
+
     #[test]
     fn passes_through_the_samples_of_a_rough_volume() {
-        let dims = [9, 7, 5];
-        let spacing = [0.5, 1.0, 2.0];
-        let v = volume(dims, spacing, |w| {
-            ((w[0] * 3.1 + w[1] * 1.7 + w[2]).sin() * 50.0).round()
-        });
+        let (dims, spacing) = ([9, 7, 5], [0.5, 1.0, 2.0]);
+        let v = rough_volume(dims, spacing);
         let s = BSpline::interpolate(&v).unwrap();
         let range = 100.0;
         for k in 0..dims[2] {
@@ -477,12 +481,8 @@ mod tests {
 
     #[test]
     fn cell_ceilings_bound_every_value_in_their_cells() {
-        let dims = [7, 6, 5];
         let spacing = [0.5, 1.0, 2.0];
-        let v = volume(dims, spacing, |w| {
-            ((w[0] * 3.1 + w[1] * 1.7 + w[2]).sin() * 50.0).round()
-        });
-        let s = BSpline::interpolate(&v).unwrap();
+        let s = BSpline::interpolate(&rough_volume([7, 6, 5], spacing)).unwrap();
         assert_eq!(s.cells(), [6, 5, 4]);
         let mut tightest = f64::INFINITY;
         for k in 0..4 {
