@@ -95,28 +95,19 @@ impl SurfaceBand {
     fn placed(kind: LatticeKind, keys: Vec<BandKey>) -> Self {
         let shift = kind.coset_stride().trailing_zeros();
         let side = BRICK_CUBES << shift;
+        // The points' bounding box, each thread's then merged.
+        let widen = |(l0, h0): ([i64; 3], [i64; 3]), (l1, h1): ([i64; 3], [i64; 3])| {
+            (
+                [0, 1, 2].map(|a| l0[a].min(l1[a])),
+                [0, 1, 2].map(|a| h0[a].max(h1[a])),
+            )
+        };
+        let empty = || ([i64::MAX; 3], [i64::MIN; 3]);
         let (lo, hi) = keys
             .par_iter()
             .with_min_len(1 << 14)
-            .fold(
-                || ([i64::MAX; 3], [i64::MIN; 3]),
-                |(lo, hi), &k| {
-                    let p = unpack(k);
-                    (
-                        [0, 1, 2].map(|a| lo[a].min(p[a])),
-                        [0, 1, 2].map(|a| hi[a].max(p[a])),
-                    )
-                },
-            )
-            .reduce(
-                || ([i64::MAX; 3], [i64::MIN; 3]),
-                |(l0, h0), (l1, h1)| {
-                    (
-                        [0, 1, 2].map(|a| l0[a].min(l1[a])),
-                        [0, 1, 2].map(|a| h0[a].max(h1[a])),
-                    )
-                },
-            );
+            .map(|&k| (unpack(k), unpack(k)))
+            .reduce(empty, widen);
         let (lo, hi) = if keys.is_empty() {
             ([0; 3], [0; 3])
         } else {
