@@ -150,7 +150,7 @@ pub fn build_surface_on_sides(
     };
     let a = placement.lattice.spacing();
     let r = Reconstruction::new(spline.clone(), iso, params.world_max, a);
-    let surface = Surface::build_on_sides(placement.lattice, sides.flags, r, &params)?;
+    let surface = Surface::build_on_sides(placement.lattice, sides.sides, r, &params)?;
     Ok((surface, sides.counts))
 }
 

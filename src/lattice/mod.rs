@@ -2,6 +2,7 @@
 //! discrete line and the exact Voronoi cell walk. Everything here works in integer lattice
 //! units (see `kind`).
 
+mod bits;
 mod cone;
 mod error;
 mod kind;
@@ -10,6 +11,7 @@ mod placement;
 mod storage;
 mod walk;
 
+pub use bits::{bits_at, set_bit, set_bits, shifted_word, BitRows, LatticeBits};
 pub use cone::{decompose, decompose_integer, in_cone_basis, Cone, ConeDecomposition};
 pub use error::LatticeError;
 pub use kind::LatticeKind;

@@ -3,18 +3,18 @@
 //! its int8 coefficient, found in O(1) through a two-level grid of bricks.
 //!
 //! The band's bounding box is cut into bricks of 4 cube sides. A brick table (4 bytes per
-//! brick) names each brick holding band cells, and such a brick has a slot table with one
-//! u32 per lattice point in it (64 per coset: CC 64, BCC 128, FCC 256). A look-up is two
-//! loads, and cells are numbered brick by brick, so the rays of one tile, which meet the
-//! same few bricks, find their cells, coefficients and models close together. Bricks
-//! rather than a hash of the packed points: a hash scatters neighbouring cells, so its
-//! probes would miss the cache on every step.
+//! brick) names each brick holding band cells, and such a brick keeps one bit per lattice
+//! point in it (64 per coset: CC 64, BCC 128, FCC 256) and the slot of the first band cell
+//! of each word: a cell's slot is that plus the marked bits before it (one popcount).
+//! Cells are numbered brick by brick, so the rays of one tile, which meet the same few
+//! bricks, find their cells, coefficients and models close together. Bricks rather than a
+//! hash of the packed points: a hash scatters neighbouring cells, so its probes would miss
+//! the cache on every step.
 //!
-//! Memory per band cell: 8 bytes of key and 1 of coefficient, plus the slot tables of the
-//! bricks it shares with its neighbours (`SurfaceBand::bytes` counts it, and
-//! `cargo bench --bench surface` reports it).
+//! Memory per band cell: 8 bytes of key and 1 of coefficient, plus 48 bytes per brick
+//! holding band cells (`SurfaceBand::bytes` counts it, and `cargo bench --bench surface`
+//! reports it).
 
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::OnceLock;
 
 use rayon::prelude::*;
@@ -55,130 +55,241 @@ const _: () = assert!(
     BRICK_CUBES.count_ones() == 1,
     "the brick side is a power of two"
 );
+/// Coset steps along a brick's side.
+pub(super) const BRICK_STEPS: i64 = BRICK_CUBES;
 /// Points per coset in a brick.
-const PER_COSET: usize = (BRICK_CUBES * BRICK_CUBES * BRICK_CUBES) as usize;
-/// A slot or brick that holds nothing.
+pub(super) const PER_COSET: usize = (BRICK_CUBES * BRICK_CUBES * BRICK_CUBES) as usize;
+/// A brick that holds no band cell.
 const NONE: u32 = u32::MAX;
 
-#[derive(Debug, Clone)]
-pub struct SurfaceBand {
+/// The grid of bricks over a box of lattice points: where a point's brick is and its place
+/// in the brick (coset, then the coset's 4³ points x fastest), one bit of the brick's
+/// words (64 places a word: one word a coset).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BrickGrid {
     kind: LatticeKind,
-    keys: Vec<BandKey>,
-    /// In slot order; set when the band is built from estimates, or later by
-    /// `set_coefficients` when they are computed on first use.
-    coeffs: OnceLock<Vec<i8>>,
     /// log2 of the coset stride (0 for CC, 1 for BCC and FCC).
     shift: u32,
-    /// The brick grid: lowest corner (lattice units, a multiple of the brick side) and
-    /// size in bricks.
+    /// Lowest corner (lattice units, a multiple of the brick side) and size in bricks.
     origin: [i64; 3],
     dims: [usize; 3],
-    /// Per brick, its ordinal among the bricks holding band cells, or NONE.
-    bricks: Vec<u32>,
-    /// Per occupied brick, `points_per_brick` slots (NONE for a point not in the band).
-    slots: Vec<u32>,
 }
 
-impl SurfaceBand {
-    /// A band of the points `keys` of a `kind` lattice, in any order and repeated or not,
-    /// whose coefficients are set later (`set_coefficients`); until then `coefficient`
-    /// answers None. The keys are dropped once placed (each point is rebuilt from its
-    /// place), so a large band's placing holds its points once.
-    pub fn without_coefficients(kind: LatticeKind, keys: Vec<BandKey>) -> Self {
-        Self::placed(kind, keys)
-    }
-
-    /// The band's points brick by brick, each brick's in its slot-table order: a bit per
-    /// place of every brick's table marks the points (repeats fall together), and the
-    /// marked places in brick order are the slot order; linear in the points, in
-    /// parallel, holding the keys only until they are marked.
-    fn placed(kind: LatticeKind, keys: Vec<BandKey>) -> Self {
+impl BrickGrid {
+    /// The bricks covering the lattice points in [lo, hi] (inclusive, lattice units); one
+    /// brick at the origin when the box is empty (lo > hi).
+    pub fn covering(kind: LatticeKind, lo: [i64; 3], hi: [i64; 3]) -> Self {
         let shift = kind.coset_stride().trailing_zeros();
         let side = BRICK_CUBES << shift;
-        // The points' bounding box, each thread's then merged.
-        let widen = |(l0, h0): ([i64; 3], [i64; 3]), (l1, h1): ([i64; 3], [i64; 3])| {
-            (
-                [0, 1, 2].map(|a| l0[a].min(l1[a])),
-                [0, 1, 2].map(|a| h0[a].max(h1[a])),
-            )
-        };
-        let empty = || ([i64::MAX; 3], [i64::MIN; 3]);
-        let (lo, hi) = keys
-            .par_iter()
-            .with_min_len(1 << 14)
-            .map(|&k| (unpack(k), unpack(k)))
-            .reduce(empty, widen);
-        let (lo, hi) = if keys.is_empty() {
+        let (lo, hi) = if (0..3).any(|a| lo[a] > hi[a]) {
             ([0; 3], [0; 3])
         } else {
             (lo, hi)
         };
         let origin = lo.map(|c| c.div_euclid(side) * side);
         let dims = [0, 1, 2].map(|a| ((hi[a] - origin[a]) / side + 1) as usize);
-        let mut band = SurfaceBand {
+        BrickGrid {
             kind,
-            keys: Vec::new(),
-            coeffs: OnceLock::new(),
             shift,
             origin,
             dims,
-            bricks: vec![NONE; dims[0] * dims[1] * dims[2]],
-            slots: Vec::new(),
-        };
-        let per_brick = band.points_per_brick();
-        // At most four words: 64 places a coset, at most four cosets (FCC).
-        let words = per_brick / 64;
-        let marks: Vec<AtomicU64> = (0..band.bricks.len() * words)
-            .map(|_| AtomicU64::new(0))
-            .collect();
-        keys.par_iter().with_min_len(1 << 14).for_each(|&k| {
-            let (brick, local) = band
-                .place(unpack(k))
-                .expect("every band point is in the grid");
-            marks[brick * words + local / 64].fetch_or(1 << (local % 64), Ordering::Relaxed);
-        });
-        drop(keys);
-        let mask = |brick: usize| -> [u64; 4] {
-            std::array::from_fn(|w| {
-                if w < words {
-                    marks[brick * words + w].load(Ordering::Relaxed)
-                } else {
-                    0
-                }
-            })
-        };
-        // Occupied bricks numbered in brick order, with the slot of each one's first point.
-        let mut occupied = Vec::new();
-        let mut count = 0u32;
-        for (brick, ordinal) in band.bricks.iter_mut().enumerate() {
-            let points: u32 = mask(brick).iter().map(|w| w.count_ones()).sum();
-            if points > 0 {
-                *ordinal = occupied.len() as u32;
-                occupied.push((brick, count));
-                count += points;
-            }
         }
-        let mut slots = vec![NONE; occupied.len() * per_brick];
-        slots
-            .par_chunks_mut(per_brick)
-            .zip(&occupied)
-            .for_each(|(table, &(brick, first))| {
-                for (slot, local) in (first..).zip(marked(mask(brick))) {
-                    table[local] = slot;
-                }
-            });
-        let offsets = band.brick_offsets();
-        band.keys = occupied
+    }
+
+    pub fn kind(&self) -> LatticeKind {
+        self.kind
+    }
+
+    /// Bricks along each axis.
+    pub fn dims(&self) -> [usize; 3] {
+        self.dims
+    }
+
+    /// Bricks in the grid.
+    pub fn len(&self) -> usize {
+        self.dims.iter().product()
+    }
+
+    /// Words of places per brick: one per coset.
+    pub fn words(&self) -> usize {
+        self.kind.cosets().len()
+    }
+
+    /// Lattice points a brick holds.
+    pub fn points_per_brick(&self) -> usize {
+        PER_COSET * self.words()
+    }
+
+    /// The brick's coset index (its word) of a lattice point, from its parities (the
+    /// grid's origin is even, so offsets from it keep them).
+    #[inline(always)]
+    pub fn coset_of(&self, p: [i64; 3]) -> usize {
+        match self.kind {
+            LatticeKind::Cc => 0,
+            LatticeKind::Bcc => (p[0] & 1) as usize,
+            LatticeKind::Fcc => (((p[0] & 1) << 1) | (p[1] & 1)) as usize,
+        }
+    }
+
+    /// Lattice coordinate c's column along axis `a`, in coset steps from the grid's
+    /// origin: its brick column is this over `BRICK_STEPS` (floor), its column within
+    /// the brick the remainder.
+    #[inline(always)]
+    pub fn step_column(&self, a: usize, c: i64) -> i64 {
+        (c - self.origin[a]) >> self.shift
+    }
+
+    /// The brick of lattice point p and p's place in it, or None when p lies outside the
+    /// grid or is not a lattice point. The brick side is a power of two (4 or 8 lattice
+    /// units), so this is shifts and masks: it runs on every tracer step near the surface
+    /// and some sixty times per model fit.
+    #[inline(always)]
+    pub fn place(&self, p: [i64; 3]) -> Option<(usize, usize)> {
+        let log_side = BRICK_CUBES.trailing_zeros() + self.shift;
+        let r = [0, 1, 2].map(|a| p[a].wrapping_sub(self.origin[a]) as u64);
+        // A negative offset wraps to a huge one: one unsigned compare per axis.
+        let b = r.map(|c| (c >> log_side) as usize);
+        if b[0] >= self.dims[0] || b[1] >= self.dims[1] || b[2] >= self.dims[2] {
+            return None;
+        }
+        let parity_ok = match self.kind {
+            LatticeKind::Cc => true,
+            LatticeKind::Bcc => ((r[0] ^ r[1]) | (r[1] ^ r[2])) & 1 == 0,
+            LatticeKind::Fcc => (r[0] ^ r[1] ^ r[2]) & 1 == 0,
+        };
+        if !parity_ok {
+            return None;
+        }
+        let mask = (1u64 << log_side) - 1;
+        let l = r.map(|c| ((c & mask) >> self.shift) as usize);
+        let brick = (b[2] * self.dims[1] + b[1]) * self.dims[0] + b[0];
+        Some((brick, self.coset_of(p) * PER_COSET + local_of(l)))
+    }
+
+    /// The lowest corner of `brick`, a lattice point (the grid's origin is even).
+    pub fn brick_corner(&self, brick: usize) -> [i64; 3] {
+        let side = BRICK_CUBES << self.shift;
+        let b = [
+            brick % self.dims[0],
+            (brick / self.dims[0]) % self.dims[1],
+            brick / (self.dims[0] * self.dims[1]),
+        ];
+        [0, 1, 2].map(|a| self.origin[a] + b[a] as i64 * side)
+    }
+
+    /// Per place of a brick, its point's offset from the brick's corner: the inverse of
+    /// `place`.
+    pub fn brick_offsets(&self) -> Vec<[i64; 3]> {
+        let n = BRICK_CUBES as usize;
+        (0..self.points_per_brick())
+            .map(|local| {
+                let (coset, l) = (local / PER_COSET, local % PER_COSET);
+                let l = [l % n, (l / n) % n, l / (n * n)];
+                // The parities `coset_of` reads the coset from.
+                let parity = match self.kind {
+                    LatticeKind::Cc => [0, 0, 0],
+                    LatticeKind::Bcc => [coset as i64; 3],
+                    LatticeKind::Fcc => [[0, 0, 0], [0, 1, 1], [1, 0, 1], [1, 1, 0]][coset],
+                };
+                [0, 1, 2].map(|a| ((l[a] as i64) << self.shift) + parity[a])
+            })
+            .collect()
+    }
+}
+
+/// A point's place within its coset's 4³ points of a brick, from its columns there.
+#[inline(always)]
+pub(super) fn local_of(l: [usize; 3]) -> usize {
+    let n = BRICK_CUBES as usize;
+    (l[2] * n + l[1]) * n + l[0]
+}
+
+/// A brick holding band cells: which of its places are band cells, and the slot of the
+/// first band cell of each word (the others follow in place order).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct BandBrick {
+    marks: [u64; 4],
+    first: [u32; 4],
+}
+
+#[derive(Debug, Clone)]
+pub struct SurfaceBand {
+    grid: BrickGrid,
+    keys: Vec<BandKey>,
+    /// In slot order; set when the band is built from estimates, or later by
+    /// `set_coefficients` when they are computed on first use.
+    coeffs: OnceLock<Vec<i8>>,
+    /// Per brick, its ordinal among the bricks holding band cells, or NONE.
+    bricks: Vec<u32>,
+    /// Per brick holding band cells, by ordinal.
+    banded: Vec<BandBrick>,
+}
+
+impl SurfaceBand {
+    /// The band whose cells are the set bits of `marks` (`grid.words()` words per brick
+    /// of `grid`, in brick order), numbered brick by brick in place order; its
+    /// coefficients are set later (`set_coefficients`), until then `coefficient` answers
+    /// None.
+    pub fn from_marks(grid: BrickGrid, marks: &[u64]) -> Self {
+        let words = grid.words();
+        debug_assert_eq!(marks.len(), grid.len() * words);
+        let mut bricks = vec![NONE; grid.len()];
+        let mut banded = Vec::new();
+        let mut count = 0u32;
+        for (brick, ordinal) in bricks.iter_mut().enumerate() {
+            let m = &marks[brick * words..][..words];
+            if m.iter().all(|&w| w == 0) {
+                continue;
+            }
+            *ordinal = banded.len() as u32;
+            let mut b = BandBrick {
+                marks: [0; 4],
+                first: [0; 4],
+            };
+            for (w, &word) in m.iter().enumerate() {
+                b.marks[w] = word;
+                b.first[w] = count;
+                count += word.count_ones();
+            }
+            banded.push(b);
+        }
+        let offsets = grid.brick_offsets();
+        let occupied: Vec<usize> = (0..grid.len()).filter(|&b| bricks[b] != NONE).collect();
+        let keys = occupied
             .par_iter()
-            .flat_map_iter(|&(brick, _)| {
-                let corner = band.brick_corner(brick);
+            .zip(&banded)
+            .flat_map_iter(|(&brick, b)| {
+                let corner = grid.brick_corner(brick);
                 let offsets = &offsets;
-                marked(mask(brick))
+                marked(b.marks)
                     .map(move |local| pack([0, 1, 2].map(|a| corner[a] + offsets[local][a])))
             })
             .collect();
-        band.slots = slots;
-        band
+        SurfaceBand {
+            grid,
+            keys,
+            coeffs: OnceLock::new(),
+            bricks,
+            banded,
+        }
+    }
+
+    /// The band of the points `keys` of a `kind` lattice, in any order and repeated or not.
+    #[cfg(test)]
+    pub fn from_points(kind: LatticeKind, keys: &[BandKey]) -> Self {
+        let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
+        for &k in keys {
+            let p = unpack(k);
+            lo = [0, 1, 2].map(|a| lo[a].min(p[a]));
+            hi = [0, 1, 2].map(|a| hi[a].max(p[a]));
+        }
+        let grid = BrickGrid::covering(kind, lo, hi);
+        let mut marks = vec![0u64; grid.len() * grid.words()];
+        for &k in keys {
+            let (brick, local) = grid.place(unpack(k)).expect("a point of the grid");
+            marks[brick * grid.words() + local / 64] |= 1 << (local % 64);
+        }
+        SurfaceBand::from_marks(grid, &marks)
     }
 
     /// Sets the coefficients, one per slot in slot order, unless they are set already.
@@ -192,47 +303,15 @@ impl SurfaceBand {
         self.coeffs.get().is_some()
     }
 
-    fn points_per_brick(&self) -> usize {
-        PER_COSET * self.kind.cosets().len()
+    /// The band's bricks.
+    pub fn grid(&self) -> &BrickGrid {
+        &self.grid
     }
 
-    /// The brick of lattice point p and p's place in its slot table (coset, then the
-    /// coset's 4³ points x fastest), or None when p lies outside the brick grid or is not
-    /// a lattice point. The brick side is a power of two (4 or 8 lattice units), so this is
-    /// shifts and masks: it runs on every tracer step near the surface and some sixty
-    /// times per model fit.
+    /// The brick of lattice point p and p's place in it (see `BrickGrid::place`).
     #[inline(always)]
     pub(super) fn place(&self, p: [i64; 3]) -> Option<(usize, usize)> {
-        let log_side = BRICK_CUBES.trailing_zeros() + self.shift;
-        let r = [0, 1, 2].map(|a| p[a].wrapping_sub(self.origin[a]) as u64);
-        // A negative offset wraps to a huge one: one unsigned compare per axis.
-        let b = r.map(|c| (c >> log_side) as usize);
-        if b[0] >= self.dims[0] || b[1] >= self.dims[1] || b[2] >= self.dims[2] {
-            return None;
-        }
-        // The coset from the parities (the grid origin is even, so r has p's parities).
-        let coset = match self.kind {
-            LatticeKind::Cc => 0,
-            LatticeKind::Bcc if ((r[0] ^ r[1]) | (r[1] ^ r[2])) & 1 != 0 => return None,
-            LatticeKind::Bcc => (r[0] & 1) as usize,
-            LatticeKind::Fcc if (r[0] ^ r[1] ^ r[2]) & 1 != 0 => return None,
-            LatticeKind::Fcc => (((r[0] & 1) << 1) | (r[1] & 1)) as usize,
-        };
-        let mask = (1u64 << log_side) - 1;
-        let l = r.map(|c| ((c & mask) >> self.shift) as usize);
-        let brick = (b[2] * self.dims[1] + b[1]) * self.dims[0] + b[0];
-        let n = BRICK_CUBES as usize;
-        Some((brick, coset * PER_COSET + (l[2] * n + l[1]) * n + l[0]))
-    }
-
-    /// Bricks in the band's grid.
-    pub(super) fn brick_count(&self) -> usize {
-        self.bricks.len()
-    }
-
-    /// Lattice points a brick holds: its slot table's length.
-    pub(super) fn brick_points(&self) -> usize {
-        self.points_per_brick()
+        self.grid.place(p)
     }
 
     /// The ordinal of a brick holding band cells, None for one that holds none.
@@ -242,41 +321,20 @@ impl SurfaceBand {
         (ordinal != NONE).then_some(ordinal as usize)
     }
 
-    /// The slot at `local` in the table of the brick with that ordinal, if a band cell.
+    /// Bricks holding band cells.
+    pub(super) fn banded_bricks(&self) -> usize {
+        self.banded.len()
+    }
+
+    /// The slot at `local` in the brick with that ordinal, if a band cell: the first slot
+    /// of its word plus the band cells before it there.
     #[inline(always)]
     pub(super) fn slot_in(&self, ordinal: usize, local: usize) -> Option<usize> {
-        let slot = self.slots[ordinal * self.points_per_brick() + local];
-        (slot != NONE).then_some(slot as usize)
-    }
-
-    /// The lowest corner of `brick`, a lattice point (the grid's origin is even).
-    pub(super) fn brick_corner(&self, brick: usize) -> [i64; 3] {
-        let side = BRICK_CUBES << self.shift;
-        let b = [
-            brick % self.dims[0],
-            (brick / self.dims[0]) % self.dims[1],
-            brick / (self.dims[0] * self.dims[1]),
-        ];
-        [0, 1, 2].map(|a| self.origin[a] + b[a] as i64 * side)
-    }
-
-    /// Per place of a brick's slot table, its point's offset from the brick's corner: the
-    /// inverse of `place`.
-    pub(super) fn brick_offsets(&self) -> Vec<[i64; 3]> {
-        let n = BRICK_CUBES as usize;
-        (0..self.points_per_brick())
-            .map(|local| {
-                let (coset, l) = (local / PER_COSET, local % PER_COSET);
-                let l = [l % n, (l / n) % n, l / (n * n)];
-                // The parities `place` reads the coset from.
-                let parity = match self.kind {
-                    LatticeKind::Cc => [0, 0, 0],
-                    LatticeKind::Bcc => [coset as i64; 3],
-                    LatticeKind::Fcc => [[0, 0, 0], [0, 1, 1], [1, 0, 1], [1, 1, 0]][coset],
-                };
-                [0, 1, 2].map(|a| ((l[a] as i64) << self.shift) + parity[a])
-            })
-            .collect()
+        let b = &self.banded[ordinal];
+        let (w, bit) = (local / 64, local % 64);
+        let word = b.marks[w];
+        ((word >> bit) & 1 != 0)
+            .then(|| (b.first[w] + (word & ((1u64 << bit) - 1)).count_ones()) as usize)
     }
 
     pub fn len(&self) -> usize {
@@ -293,12 +351,7 @@ impl SurfaceBand {
     #[inline(always)]
     pub fn slot(&self, p: [i64; 3]) -> Option<usize> {
         let (brick, local) = self.place(p)?;
-        let ordinal = self.bricks[brick];
-        if ordinal == NONE {
-            return None;
-        }
-        let slot = self.slots[ordinal as usize * self.points_per_brick() + local];
-        (slot != NONE).then_some(slot as usize)
+        self.slot_in(self.brick_ordinal(brick)?, local)
     }
 
     /// The raw coefficient of lattice point p, if it is a band cell.
@@ -332,12 +385,12 @@ impl SurfaceBand {
         self.keys.iter().map(|&k| unpack(k))
     }
 
-    /// Bytes held: the arrays plus the brick and slot tables.
+    /// Bytes held: the keys, coefficients and brick tables.
     pub fn bytes(&self) -> usize {
         self.keys.capacity() * 8
             + self.coeffs.get().map_or(0, Vec::capacity)
             + self.bricks.capacity() * 4
-            + self.slots.capacity() * 4
+            + self.banded.capacity() * std::mem::size_of::<BandBrick>()
     }
 }
 
@@ -365,10 +418,10 @@ mod tests {
             .map(|i| [(i * 7) % 23, (i * 5) % 19, (i * 3) % 17].map(|c| 2 * c - 18))
             .collect();
         let mut keys: Vec<BandKey> = points.iter().map(|&p| pack(p)).collect();
-        let band = SurfaceBand::without_coefficients(LatticeKind::Cc, keys.clone());
+        let band = SurfaceBand::from_points(LatticeKind::Cc, &keys);
         keys.reverse();
         keys.extend(keys.clone());
-        let again = SurfaceBand::without_coefficients(LatticeKind::Cc, keys.clone());
+        let again = SurfaceBand::from_points(LatticeKind::Cc, &keys);
         assert_eq!(band.keys(), again.keys());
         let mut distinct = keys.clone();
         distinct.sort_unstable();
@@ -390,11 +443,12 @@ mod tests {
         for kind in [LatticeKind::Cc, LatticeKind::Bcc, LatticeKind::Fcc] {
             let s = kind.coset_stride();
             let keys = [pack([-3 * s, 2 * s, 0]), pack([5 * s, -4 * s, 9 * s])];
-            let band = SurfaceBand::without_coefficients(kind, keys.to_vec());
-            let offsets = band.brick_offsets();
-            assert_eq!(offsets.len(), band.brick_points());
-            for brick in 0..band.brick_count() {
-                let corner = band.brick_corner(brick);
+            let band = SurfaceBand::from_points(kind, &keys);
+            let grid = band.grid();
+            let offsets = grid.brick_offsets();
+            assert_eq!(offsets.len(), grid.points_per_brick());
+            for brick in 0..grid.len() {
+                let corner = grid.brick_corner(brick);
                 for (local, d) in offsets.iter().enumerate() {
                     let p = [0, 1, 2].map(|a| corner[a] + d[a]);
                     assert_eq!(band.place(p), Some((brick, local)), "{kind:?} {p:?}");

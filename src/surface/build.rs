@@ -7,12 +7,12 @@ use rayon::prelude::*;
 use std::collections::HashMap;
 
 use crate::geometry::{add_i, length};
-use crate::lattice::{Lattice, LatticeGrid, LatticeLayout};
+use crate::lattice::{Lattice, LatticeBits, LatticeLayout};
 use crate::volume::{Cancel, Cancelled, LatticeVolume};
 
 use super::band::{pack, packable, unpack, BandKey, SurfaceBand};
-use super::band_keys::band_keys;
-use super::classify::{Classification, OBJECT};
+use super::band_search::band_of;
+use super::classify::Classification;
 use super::coefficient::quantize;
 use super::estimator::{Estimate, EstimatorSource};
 use super::model::{LocalModel, ModelFit};
@@ -99,7 +99,7 @@ impl Surface {
             params,
         };
         cancel.check()?;
-        let band = SurfaceBand::without_coefficients(lattice.kind, band_keys(&classification));
+        let (band, objects) = band_of(&classification);
         let distances = estimator.distances(band.keys(), cancel)?;
         let offset = params.offset;
         let inradius = inradius(&lattice);
@@ -109,7 +109,13 @@ impl Surface {
         // coefficients, still finds it; a larger offset reclassifies.
         let keeps_classes = offset.abs() < inradius;
         let surface = if offset == 0.0 || keeps_classes {
-            Self::from_distances(lattice, &classification, band, &distances, offset)
+            Self::from_distances(
+                lattice,
+                &classification,
+                (band, objects),
+                &distances,
+                offset,
+            )
         } else {
             let moved = reclassify(
                 &estimator,
@@ -119,20 +125,21 @@ impl Surface {
                 inradius,
                 cancel,
             )?;
-            let band = SurfaceBand::without_coefficients(lattice.kind, band_keys(&moved));
+            let (band, objects) = band_of(&moved);
             let distances = estimator.distances(band.keys(), cancel)?;
-            let mut s = Self::from_distances(lattice, &moved, band, &distances, offset);
+            let mut s = Self::from_distances(lattice, &moved, (band, objects), &distances, offset);
             s.reclassified = true;
             s
         };
         Ok(surface)
     }
 
-    /// The surface of `band` with the distances of its cells (in slot order).
+    /// The surface of `band` (with its bricks' object bits, as `band_of` gives them) with
+    /// the distances of its cells (in slot order).
     fn from_distances(
         lattice: Lattice,
         classification: &Classification,
-        band: SurfaceBand,
+        band: (SurfaceBand, Vec<u64>),
         distances: &[Option<f64>],
         offset: f64,
     ) -> Self {
@@ -141,15 +148,16 @@ impl Surface {
         surface
     }
 
-    /// The surface's cells, classes and band, its coefficients still to be set.
+    /// The surface's cells, classes and band (with its bricks' object bits), its
+    /// coefficients still to be set.
     fn without_coefficients(
         lattice: Lattice,
         classification: &Classification,
-        band: SurfaceBand,
+        (band, objects): (SurfaceBand, Vec<u64>),
     ) -> Self {
         Surface {
             lattice,
-            cells: TraceCells::new(classification, &band),
+            cells: TraceCells::from_objects(&band, &objects),
             samples: classification.layout().clone(),
             estimated: OnceLock::new(),
             models: OnceLock::new(),
@@ -208,19 +216,19 @@ impl Surface {
         ))
     }
 
-    /// `build_on_reconstruction` from the samples' sides of iso (1 where the value is ≥
-    /// iso) rather than their values: a cubic input thresholded block by block.
+    /// `build_on_reconstruction` from the samples' sides of iso (set where the value is
+    /// ≥ iso) rather than their values: a cubic input thresholded block by block.
     pub fn build_on_sides(
         lattice: Lattice,
-        sides: LatticeGrid<u8>,
+        sides: LatticeBits,
         reconstruction: Reconstruction,
         params: &SurfaceParams,
     ) -> Result<Self, SurfaceError> {
         check_params(sides.layout(), params)?;
         let classification = if params.world_max.iter().any(|&w| w <= 0.0) {
-            empty_classification(sides.layout())
+            Classification::empty(sides.layout())
         } else {
-            Classification::from_flags(sides)
+            Classification::from_bits(sides)
         };
         Ok(Self::on_classification(
             lattice,
@@ -234,7 +242,7 @@ impl Surface {
         classification: Classification,
         reconstruction: Reconstruction,
     ) -> Self {
-        let band = SurfaceBand::without_coefficients(lattice.kind, band_keys(&classification));
+        let band = band_of(&classification);
         Self::without_coefficients(lattice, &classification, band)
             .with_reconstruction(reconstruction)
     }
@@ -388,15 +396,9 @@ fn classify(volume: &LatticeVolume, params: &SurfaceParams) -> Classification {
     if params.world_max.iter().any(|&w| w <= 0.0) {
         // A box of zero extent along an axis (a 1×n×m volume) holds no object: the
         // object is closed by the box (CONTRACT.md), so it has no volume to show.
-        return empty_classification(volume.grid.layout());
+        return Classification::empty(volume.grid.layout());
     }
     Classification::from_values(&volume.grid, params.iso)
-}
-
-fn empty_classification(layout: &LatticeLayout) -> Classification {
-    Classification::from_flags(
-        LatticeGrid::from_vec(layout.clone(), vec![0; layout.len()]).expect("one flag per sample"),
-    )
 }
 
 /// Signed distance (world, positive inside) of the object clipped to the world box at x:
@@ -523,17 +525,11 @@ fn reclassify(
         let i = layout.index(unpack(k))?;
         Some((i, d? + offset >= 0.0))
     });
-    let mut flags: Vec<bool> = classification
-        .flags()
-        .iter()
-        .map(|f| f & OBJECT != 0)
-        .collect();
+    let mut bits = classification.bits().clone();
     for (i, inside) in classes {
-        flags[i] = inside;
+        bits.set(layout.point(i), inside);
     }
-    Ok(Classification::from_grid(
-        LatticeGrid::from_vec(layout, flags).expect("same layout, same length"),
-    ))
+    Ok(Classification::from_bits(bits))
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@
 //! its intersection. Depends on `geometry`, `lattice` and `volume`.
 
 mod band;
-mod band_keys;
+mod band_search;
 mod build;
 mod classify;
 mod coefficient;

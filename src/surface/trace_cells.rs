@@ -12,7 +12,6 @@
 use rayon::prelude::*;
 
 use super::band::SurfaceBand;
-use super::classify::Classification;
 
 /// One lattice point's word: bit 0 the object bit, the rest the band slot + 1 (0: not a
 /// band cell).
@@ -51,32 +50,26 @@ pub struct TraceCells {
 }
 
 impl TraceCells {
-    /// The classification's object bits on the band's bricks: point by point in the bricks
-    /// that hold band cells, one point's in the others.
-    pub fn new(classification: &Classification, band: &SurfaceBand) -> Self {
-        let words_per_brick = band.brick_points().div_ceil(64);
-        let bricks = band.brick_count();
+    /// The object bits of every brick of the band's grid (`objects`, as `band_of` gives
+    /// them): point by point in the bricks that hold band cells, one bit for the others.
+    pub fn from_objects(band: &SurfaceBand, objects: &[u64]) -> Self {
+        let grid = band.grid();
+        let words_per_brick = grid.words();
+        let bricks = grid.len();
         let banded: Vec<usize> = (0..bricks)
             .filter(|&b| band.brick_ordinal(b).is_some())
             .collect();
-        let offsets = band.brick_offsets();
-        let mut object = vec![0u64; banded.len() * words_per_brick];
-        object
-            .par_chunks_mut(words_per_brick)
-            .zip(&banded)
-            .for_each(|(words, &brick)| {
-                let corner = band.brick_corner(brick);
-                for (local, d) in offsets.iter().enumerate() {
-                    let p = [corner[0] + d[0], corner[1] + d[1], corner[2] + d[2]];
-                    let bit = classification.is_object(p) as u64;
-                    words[local / 64] |= bit << (local % 64);
-                }
-            });
+        debug_assert_eq!(banded.len(), band.banded_bricks());
+        let object = banded
+            .iter()
+            .flat_map(|&b| &objects[b * words_per_brick..][..words_per_brick])
+            .copied()
+            .collect();
         let mut uniform = vec![0u64; bricks.div_ceil(64)];
         uniform.par_iter_mut().enumerate().for_each(|(w, word)| {
             for brick in 64 * w..(64 * w + 64).min(bricks) {
-                let object = band.brick_ordinal(brick).is_none()
-                    && classification.is_object(band.brick_corner(brick));
+                let bits = &objects[brick * words_per_brick..][..words_per_brick];
+                let object = band.brick_ordinal(brick).is_none() && bits.iter().any(|&b| b != 0);
                 *word |= (object as u64) << (brick % 64);
             }
         });

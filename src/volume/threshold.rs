@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
-use crate::lattice::LatticeGrid;
+use crate::lattice::{set_bit, set_bits, LatticeBits};
 
 use super::bspline::{
     evaluate_product_box, BSpline, BlockRanges, BlockSide, BoxScratch, ProductGrid,
@@ -16,10 +16,10 @@ use super::bspline::{
 use super::placement::Placement;
 use super::{Cancel, Cancelled, VolumeError};
 
-/// The lattice samples' sides of an iso-value: 1 where the resampled value is ≥ iso.
+/// The lattice samples' sides of an iso-value: set where the resampled value is ≥ iso.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Thresholded {
-    pub flags: LatticeGrid<u8>,
+    pub sides: LatticeBits,
     pub counts: ThresholdCounts,
 }
 
@@ -46,8 +46,8 @@ fn block_runs(ranges: &BlockRanges, grid: &ProductGrid, a: usize) -> Vec<(usize,
     runs
 }
 
-/// The flags of every point of `placement` at `iso`, from `spline` (the input's
-/// interpolating spline): 1 where its value is ≥ iso. `cancel` is asked once per
+/// The sides of every point of `placement` at `iso`, from `spline` (the input's
+/// interpolating spline): set where its value is ≥ iso. `cancel` is asked once per
 /// z-run of blocks of every coset.
 pub fn threshold_on_lattice(
     spline: &BSpline,
@@ -65,7 +65,7 @@ pub fn threshold_on_lattice(
     let h = placement.lattice.unit_length();
     let step = layout.kind().coset_stride() as f64 * h;
     let origin = placement.lattice.origin();
-    let mut flags = vec![0u8; layout.len()];
+    let mut sides = LatticeBits::zeros(layout.clone());
     let evaluated = AtomicUsize::new(0);
     let cosets: Vec<_> = layout
         .cosets()
@@ -78,20 +78,24 @@ pub fn threshold_on_lattice(
         })
         .collect();
     // One work item per z-run of blocks of a coset: a contiguous part of its storage.
-    let mut rest = flags.as_mut_slice();
+    let shapes: Vec<_> = (0..cosets.len()).map(|c| sides.rows(c)).collect();
+    let mut rest = sides.words_mut();
     let mut work = Vec::new();
-    for coset in &cosets {
-        let (_, runs, dims) = coset;
-        let slab = dims[0] * dims[1];
+    for (coset, shape) in cosets.iter().zip(&shapes) {
+        let (_, runs, _) = coset;
+        let slice = shape.slice_words();
+        // The margin slice before the coset's first.
+        rest = &mut rest[slice..];
         for (bz, kz) in &runs[2] {
-            let (chunk, after) = rest.split_at_mut(kz.len() * slab);
+            let (chunk, after) = rest.split_at_mut(kz.len() * slice);
             rest = after;
-            work.push((*bz, kz.clone(), chunk, coset));
+            work.push((*bz, kz.clone(), chunk, coset, shape));
         }
+        rest = &mut rest[slice..];
     }
     work.into_par_iter().try_for_each_init(
         || (BoxScratch::default(), Vec::new()),
-        |(scratch, values), (bz, kz, chunk, (grid, runs, dims))| {
+        |(scratch, values), (bz, kz, chunk, (grid, runs, _), shape)| {
             cancel.check()?;
             for (by, jy) in &runs[1] {
                 for (bx, ix) in &runs[0] {
@@ -104,13 +108,16 @@ pub fn threshold_on_lattice(
                     let mut v = values.iter();
                     for k in 0..kz.len() {
                         for j in jy.clone() {
-                            let row = &mut chunk[(k * dims[1] + j) * dims[0]..][ix.clone()];
+                            let start = (k * shape.slice_rows + j + 1) * shape.row_words;
+                            let row = &mut chunk[start..][..shape.row_words];
                             match side {
-                                BlockSide::Above => row.fill(1),
-                                BlockSide::Below => row.fill(0),
+                                BlockSide::Above => set_bits(row, ix.clone()),
+                                BlockSide::Below => {}
                                 BlockSide::Straddles => {
-                                    for (f, x) in row.iter_mut().zip(&mut v) {
-                                        *f = (f64::from(*x) >= iso) as u8;
+                                    for (i, x) in ix.clone().zip(&mut v) {
+                                        if f64::from(*x) >= iso {
+                                            set_bit(row, i);
+                                        }
                                     }
                                 }
                             }
@@ -121,11 +128,8 @@ pub fn threshold_on_lattice(
             Ok::<(), Cancelled>(())
         },
     )?;
-    let flags = LatticeGrid::from_vec(layout.clone(), flags).ok_or_else(|| {
-        VolumeError::Invalid("internal: thresholded flags do not match the layout".into())
-    })?;
     Ok(Thresholded {
-        flags,
+        sides,
         counts: ThresholdCounts {
             evaluated: evaluated.into_inner(),
             blocks: blocks.iter().product(),
@@ -166,17 +170,11 @@ mod tests {
             let placement = resampling_placement(&v, kind, density).unwrap();
             for iso in [0.5, 0.93, 1e-4] {
                 let t = threshold_on_lattice(&spline, &placement, iso, Cancel::NEVER).unwrap();
-                let want: Vec<u8> = dense
-                    .grid
-                    .data()
-                    .iter()
-                    .map(|&x| (f64::from(x) >= iso) as u8)
-                    .collect();
-                assert_eq!(
-                    t.flags.data(),
-                    want.as_slice(),
-                    "{kind} {density} iso {iso}"
-                );
+                let data = dense.grid.data();
+                let want = LatticeBits::from_index_fn(dense.grid.layout().clone(), |i| {
+                    f64::from(data[i]) >= iso
+                });
+                assert_eq!(t.sides, want, "{kind} {density} iso {iso}");
                 assert!(t.counts.straddling < t.counts.blocks, "{kind} iso {iso}");
                 assert!(t.counts.evaluated < dense.grid.layout().len());
             }
