@@ -210,12 +210,20 @@ pub(super) fn local_of(l: [usize; 3]) -> usize {
 struct BandBrick {
     marks: [u64; 4],
     first: [u32; 4],
+    /// Its index in the grid.
+    brick: u32,
 }
 
 #[derive(Debug, Clone)]
 pub struct SurfaceBand {
     grid: BrickGrid,
-    keys: Vec<BandKey>,
+    /// The band cells' lowest and highest coordinates (lattice units).
+    bounds: ([i64; 3], [i64; 3]),
+    /// Band cells in all.
+    len: usize,
+    /// Every band cell's packed point in slot order, made when first asked for: hits
+    /// marched on the reconstruction never ask.
+    keys: OnceLock<Vec<BandKey>>,
     /// In slot order; set when the band is built from estimates, or later by
     /// `set_coefficients` when they are computed on first use.
     coeffs: OnceLock<Vec<i8>>,
@@ -227,10 +235,10 @@ pub struct SurfaceBand {
 
 impl SurfaceBand {
     /// The band whose cells are the set bits of `marks` (`grid.words()` words per brick
-    /// of `grid`, in brick order), numbered brick by brick in place order; its
-    /// coefficients are set later (`set_coefficients`), until then `coefficient` answers
-    /// None.
-    pub fn from_marks(grid: BrickGrid, marks: &[u64]) -> Self {
+    /// of `grid`, in brick order), numbered brick by brick in place order, with the cells'
+    /// lowest and highest coordinates `bounds`; its coefficients are set later
+    /// (`set_coefficients`), until then `coefficient` answers None.
+    pub fn from_marks(grid: BrickGrid, marks: &[u64], bounds: ([i64; 3], [i64; 3])) -> Self {
         let words = grid.words();
         debug_assert_eq!(marks.len(), grid.len() * words);
         let mut bricks = vec![NONE; grid.len()];
@@ -245,6 +253,7 @@ impl SurfaceBand {
             let mut b = BandBrick {
                 marks: [0; 4],
                 first: [0; 4],
+                brick: brick as u32,
             };
             for (w, &word) in m.iter().enumerate() {
                 b.marks[w] = word;
@@ -253,25 +262,55 @@ impl SurfaceBand {
             }
             banded.push(b);
         }
-        let offsets = grid.brick_offsets();
-        let occupied: Vec<usize> = (0..grid.len()).filter(|&b| bricks[b] != NONE).collect();
-        let keys = occupied
-            .par_iter()
-            .zip(&banded)
-            .flat_map_iter(|(&brick, b)| {
-                let corner = grid.brick_corner(brick);
-                let offsets = &offsets;
-                marked(b.marks)
-                    .map(move |local| pack([0, 1, 2].map(|a| corner[a] + offsets[local][a])))
-            })
-            .collect();
         SurfaceBand {
             grid,
-            keys,
+            bounds,
+            len: count as usize,
+            keys: OnceLock::new(),
             coeffs: OnceLock::new(),
             bricks,
             banded,
         }
+    }
+
+    /// Every band cell's packed point, brick by brick in place order.
+    fn collect_keys(&self) -> Vec<BandKey> {
+        let offsets = self.grid.brick_offsets();
+        self.banded
+            .par_iter()
+            .flat_map_iter(|b| {
+                let corner = self.grid.brick_corner(b.brick as usize);
+                let offsets = &offsets;
+                marked(b.marks)
+                    .map(move |local| pack([0, 1, 2].map(|a| corner[a] + offsets[local][a])))
+            })
+            .collect()
+    }
+
+    /// A fold of the band cells over the bricks holding some, in parallel shares merged by
+    /// `merge`: `f` gets a brick's corner and its cells' places (offsets from the corner
+    /// by `BrickGrid::brick_offsets`).
+    pub(super) fn fold_bricks<T: Send>(
+        &self,
+        init: impl Fn() -> T + Sync + Send,
+        f: impl Fn(&mut T, [i64; 3], &mut dyn Iterator<Item = usize>) + Sync + Send,
+        merge: impl Fn(T, T) -> T + Sync + Send,
+    ) -> T {
+        self.banded
+            .par_iter()
+            .with_min_len(1024)
+            .fold(&init, |mut acc, b| {
+                let corner = self.grid.brick_corner(b.brick as usize);
+                f(&mut acc, corner, &mut marked(b.marks));
+                acc
+            })
+            .reduce(&init, merge)
+    }
+
+    /// The band cells' lowest and highest coordinates (lattice units); lo > hi when the
+    /// band is empty.
+    pub fn bounds(&self) -> ([i64; 3], [i64; 3]) {
+        self.bounds
     }
 
     /// The band of the points `keys` of a `kind` lattice, in any order and repeated or not.
@@ -289,12 +328,12 @@ impl SurfaceBand {
             let (brick, local) = grid.place(unpack(k)).expect("a point of the grid");
             marks[brick * grid.words() + local / 64] |= 1 << (local % 64);
         }
-        SurfaceBand::from_marks(grid, &marks)
+        SurfaceBand::from_marks(grid, &marks, (lo, hi))
     }
 
     /// Sets the coefficients, one per slot in slot order, unless they are set already.
     pub fn set_coefficients(&self, coeffs: Vec<i8>) {
-        debug_assert_eq!(coeffs.len(), self.keys.len());
+        debug_assert_eq!(coeffs.len(), self.len);
         let _ = self.coeffs.set(coeffs);
     }
 
@@ -338,11 +377,11 @@ impl SurfaceBand {
     }
 
     pub fn len(&self) -> usize {
-        self.keys.len()
+        self.len
     }
 
     pub fn is_empty(&self) -> bool {
-        self.keys.is_empty()
+        self.len == 0
     }
 
     /// The slot of lattice point p, if it is a band cell. Inlined into its callers: the
@@ -366,13 +405,13 @@ impl SurfaceBand {
         self.coefficient(p).map(dequantize)
     }
 
-    /// Every band cell's packed point, in slot order.
+    /// Every band cell's packed point, in slot order (made on first use).
     pub fn keys(&self) -> &[BandKey] {
-        &self.keys
+        self.keys.get_or_init(|| self.collect_keys())
     }
 
     pub fn point(&self, slot: usize) -> [i64; 3] {
-        unpack(self.keys[slot])
+        unpack(self.keys()[slot])
     }
 
     /// The coefficients in slot order; empty while they are not set.
@@ -382,12 +421,12 @@ impl SurfaceBand {
 
     /// Every band cell's lattice point, in slot order.
     pub fn points(&self) -> impl Iterator<Item = [i64; 3]> + '_ {
-        self.keys.iter().map(|&k| unpack(k))
+        self.keys().iter().map(|&k| unpack(k))
     }
 
-    /// Bytes held: the keys, coefficients and brick tables.
+    /// Bytes held: the keys (once made), coefficients and brick tables.
     pub fn bytes(&self) -> usize {
-        self.keys.capacity() * 8
+        self.keys.get().map_or(0, Vec::capacity) * 8
             + self.coeffs.get().map_or(0, Vec::capacity)
             + self.bricks.capacity() * 4
             + self.banded.capacity() * std::mem::size_of::<BandBrick>()

@@ -97,7 +97,7 @@ pub fn band_of(classification: &Classification) -> (SurfaceBand, Vec<u64>) {
             }
         });
     debug_assert_eq!(PER_COSET, 64, "a coset's places in a brick are one word");
-    (SurfaceBand::from_marks(grid, &marks), objects)
+    (SurfaceBand::from_marks(grid, &marks, (lo, hi)), objects)
 }
 
 /// Lattice point of coset sub-grid coordinates (i, j, k).

@@ -7,9 +7,7 @@
 
 use crate::geometry::at;
 
-use rayon::prelude::*;
-
-use super::band::{unpack, BandKey, SurfaceBand};
+use super::band::SurfaceBand;
 
 /// Side of a block, in cube sides: 2 leaves a thinner occupied shell to trace through than
 /// 4, while blocks of 1 would make the block walk itself the larger cost.
@@ -41,18 +39,12 @@ impl Occupancy {
     /// on (a worker would steal that task and wait on the lock its own thread holds): the
     /// surface builds it with its band.
     pub fn new(band: &SurfaceBand, stride: i64) -> Self {
-        let keys = band.keys();
-        let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
-        for &k in keys {
-            let p = unpack(k);
-            for a in 0..3 {
-                lo[a] = lo[a].min(p[a] - 1);
-                hi[a] = hi[a].max(p[a] + 1);
-            }
-        }
-        if keys.is_empty() {
-            (lo, hi) = ([0; 3], [1; 3]);
-        }
+        let (lo, hi) = if band.is_empty() {
+            ([0; 3], [1; 3])
+        } else {
+            let (lo, hi) = band.bounds();
+            (lo.map(|c| c - 1), hi.map(|c| c + 1))
+        };
         let block = BLOCK_CUBES * stride;
         debug_assert!(block.count_ones() == 1, "a block is a power of two units");
         let log_block = block.trailing_zeros();
@@ -62,34 +54,35 @@ impl Occupancy {
         let cell =
             |x: i64, a: usize| ((x - lo[a]) >> log_block).clamp(0, dims[a] as i64 - 1) as usize;
         let blocks = dims[0] * dims[1] * dims[2];
-        let mark = |mut occupied: Vec<bool>, keys: &[BandKey]| {
-            for &k in keys {
-                let p = unpack(k);
-                let (i0, i1) = (cell(p[0] - stride, 0), cell(p[0] + stride, 0));
-                let (j0, j1) = (cell(p[1] - stride, 1), cell(p[1] + stride, 1));
-                let (k0, k1) = (cell(p[2] - stride, 2), cell(p[2] + stride, 2));
-                // p ± stride spans one block side, so it meets one or two blocks per axis:
-                // the corners of that range cover it, where a loop over the range would
-                // compile to a memset call a row.
-                for k in [k0, k1] {
-                    for j in [j0, j1] {
-                        let row = (k * dims[1] + j) * dims[0];
-                        occupied[row + i0] = true;
-                        occupied[row + i1] = true;
+        let offsets = band.grid().brick_offsets();
+        let mark =
+            |occupied: &mut Vec<bool>, corner: [i64; 3], cells: &mut dyn Iterator<Item = usize>| {
+                for local in cells {
+                    let p = [0, 1, 2].map(|a| corner[a] + offsets[local][a]);
+                    let (i0, i1) = (cell(p[0] - stride, 0), cell(p[0] + stride, 0));
+                    let (j0, j1) = (cell(p[1] - stride, 1), cell(p[1] + stride, 1));
+                    let (k0, k1) = (cell(p[2] - stride, 2), cell(p[2] + stride, 2));
+                    // p ± stride spans one block side, so it meets one or two blocks per axis:
+                    // the corners of that range cover it, where a loop over the range would
+                    // compile to a memset call a row.
+                    for k in [k0, k1] {
+                        for j in [j0, j1] {
+                            let row = (k * dims[1] + j) * dims[0];
+                            occupied[row + i0] = true;
+                            occupied[row + i1] = true;
+                        }
                     }
                 }
-            }
-            occupied
-        };
-        // Each thread marks its own grid over a share of the cells; the grids are ORed.
-        let occupied = keys
-            .par_chunks(1 << 15)
-            .fold(|| vec![false; blocks], mark)
-            .reduce_with(|mut a, b| {
+            };
+        // Each thread marks its own grid over a share of the bricks; the grids are ORed.
+        let occupied = band.fold_bricks(
+            || vec![false; blocks],
+            mark,
+            |mut a, b| {
                 a.iter_mut().zip(&b).for_each(|(a, b)| *a |= b);
                 a
-            })
-            .unwrap_or_else(|| vec![false; blocks]);
+            },
+        );
         let (lo, block) = (lo.map(|c| c as f64), block as f64);
         let boundary = boundary(dims, &occupied);
         let boundary_groups = groups(dims, &boundary);
