@@ -228,19 +228,6 @@ pub fn bits_at(row: &[u64], start: i64, n: u32) -> u64 {
     (low | high) & mask
 }
 
-/// Word w of a padded row shifted so that bit b holds bit b + dx of the row (dx in −1..=1),
-/// clear past either end.
-#[inline]
-pub fn shifted_word(row: &[u64], w: usize, dx: i64) -> u64 {
-    let at = |w: usize| row.get(w).copied().unwrap_or(0);
-    match dx {
-        0 => at(w),
-        1 => (at(w) >> 1) | (at(w + 1) << 63),
-        -1 => (at(w) << 1) | if w == 0 { 0 } else { at(w - 1) >> 63 },
-        _ => unreachable!("face neighbours lie within one sub-grid step"),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -269,7 +256,7 @@ mod tests {
     }
 
     #[test]
-    fn row_helpers_set_read_and_shift_bits() {
+    fn row_helpers_set_and_read_bits() {
         let mut row = vec![0u64; 3];
         set_bits(&mut row, 60..130);
         assert_eq!(bits_at(&row, 60, 2), 0b10);
@@ -278,8 +265,5 @@ mod tests {
         assert_eq!(bits_at(&row, -3, 4), 0);
         set_bit(&mut row, 0);
         assert_eq!(row[0] & 0b11, 0b10);
-        assert_eq!(shifted_word(&row, 0, 1) & 1, 1);
-        assert_eq!(shifted_word(&row, 1, -1) & 1, row[0] >> 63);
-        assert_eq!(shifted_word(&row, 2, 1) >> 63, 0);
     }
 }

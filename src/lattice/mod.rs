@@ -11,7 +11,7 @@ mod placement;
 mod storage;
 mod walk;
 
-pub use bits::{bits_at, set_bit, set_bits, shifted_word, BitRows, LatticeBits};
+pub use bits::{bits_at, set_bit, set_bits, BitRows, LatticeBits};
 pub use cone::{decompose, decompose_integer, in_cone_basis, Cone, ConeDecomposition};
 pub use error::LatticeError;
 pub use kind::LatticeKind;
