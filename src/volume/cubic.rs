@@ -47,3 +47,41 @@ impl CubicVolume {
         [0, 1, 2].map(|a| (self.dims[a].saturating_sub(1)) as f64 * self.spacing[a])
     }
 }
+
+/// Whether no value is NaN or infinite: the largest magnitude's bits lie below
+/// infinity's, a max reduction the compiler vectorises (a fold of `is_finite` does not).
+#[inline]
+pub(crate) fn all_finite(values: &[f32]) -> bool {
+    const MAGNITUDE: u32 = 0x7fff_ffff;
+    let largest = values
+        .iter()
+        .fold(0, |m: u32, v| m.max(v.to_bits() & MAGNITUDE));
+    largest < f32::INFINITY.to_bits()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::all_finite;
+
+    #[test]
+    fn every_nan_and_infinity_is_found_and_nothing_else() {
+        let finite = [
+            0.0,
+            -0.0,
+            1e-45,
+            -1e-45,
+            f32::MIN_POSITIVE,
+            f32::MAX,
+            f32::MIN,
+        ];
+        assert!(all_finite(&finite));
+        assert!(all_finite(&[]));
+        for bad in [f32::NAN, -f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            for at in [0, 3, 6] {
+                let mut v = finite;
+                v[at] = bad;
+                assert!(!all_finite(&v), "{bad} at {at}");
+            }
+        }
+    }
+}

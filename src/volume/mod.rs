@@ -17,6 +17,7 @@ pub mod threshold;
 #[cfg(test)]
 pub(crate) use cancel::test_support;
 pub use cancel::{Cancel, Cancelled};
+pub(crate) use cubic::all_finite;
 pub use cubic::CubicVolume;
 pub use error::VolumeError;
 pub use field::{AnalyticScalarField, CellBounded, ScalarField};

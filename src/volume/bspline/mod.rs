@@ -24,7 +24,7 @@ pub use separable::{evaluate_product_grid, ProductGrid};
 
 use std::sync::Arc;
 
-use super::{Cancel, CubicVolume, VolumeError};
+use super::{all_finite, Cancel, CubicVolume, VolumeError};
 
 /// Interpolating cubic B-spline coefficients of a volume, with its grid geometry.
 #[derive(Debug, Clone, PartialEq)]
@@ -42,8 +42,7 @@ pub fn check_volume(volume: &CubicVolume) -> Result<(), VolumeError> {
     check_shape(volume)?;
     let dims = volume.dims;
     // A branch-free scan first (it vectorises); the position only when something is wrong.
-    let all_finite = volume.data.iter().fold(true, |ok, v| ok & v.is_finite());
-    if !all_finite {
+    if !all_finite(&volume.data) {
         let i = volume.data.iter().position(|v| !v.is_finite()).unwrap_or(0);
         return Err(non_finite(&volume.data, dims, i));
     }

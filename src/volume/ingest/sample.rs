@@ -6,7 +6,7 @@ use std::io::{self, Read};
 use serde::{Deserialize, Serialize};
 
 use super::gzip;
-use crate::volume::{CubicVolume, VolumeError};
+use crate::volume::{all_finite, CubicVolume, VolumeError};
 
 /// The most samples one volume may hold (1024³, 4 GiB as f32): beyond it a header is
 /// taken to be wrong rather than the machine asked to allocate it.
@@ -227,12 +227,6 @@ pub(crate) fn read_samples_into<R: Read>(
         .into());
     }
     Ok(decoded)
-}
-
-/// Whether every value is finite: branch-free, so it vectorises.
-#[inline]
-fn all_finite(values: &[f32]) -> bool {
-    values.iter().fold(true, |ok, v| ok & v.is_finite())
 }
 
 /// f32 samples read straight into their vector, a chunk at a time (each checked for
