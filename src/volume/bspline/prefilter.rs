@@ -10,7 +10,7 @@
 
 use rayon::prelude::*;
 
-use crate::volume::{Cancel, Cancelled};
+use crate::volume::{all_finite, Cancel, Cancelled};
 
 /// z = √3 − 2, the pole of the cubic B-spline's inverse filter 6 / (z⁻¹ + 4 + z).
 pub const POLE: f64 = -0.267_949_192_431_122_7;
@@ -49,7 +49,7 @@ impl Lines for Contiguous<'_> {
     }
 }
 
-/// Lanes `lanes` of rows held apart (the rows of one y along z).
+/// Lanes `lanes` of rows held apart (one run of rows of each z-slab, for the z pass).
 struct Strided<'r, 'a> {
     rows: &'r mut [&'a mut [f32]],
     lanes: std::ops::Range<usize>,
@@ -139,6 +139,41 @@ fn filter_lines<L: Lines>(lines: &mut L, acc: &mut Vec<f32>) {
 /// 256).
 const X_ROWS: usize = 32;
 
+/// Side of the square tiles `transpose` moves at once.
+const TILE: usize = 4;
+
+/// Writes the transpose of `src` (`h` rows of `w`) into `dst` (`w` rows of `h`): four
+/// rows at a time, read as tiles of four columns, so the inner loop needs no index checks
+/// on its reads (a strided iterator per row costs several instructions a sample).
+fn transpose(src: &[f32], w: usize, dst: &mut [f32], h: usize) {
+    let (h4, w4) = (h - h % TILE, w - w % TILE);
+    for (jt, band) in src[..h4 * w].chunks_exact(TILE * w).enumerate() {
+        let (r0, rest) = band.split_at(w);
+        let (r1, rest) = rest.split_at(w);
+        let (r2, r3) = rest.split_at(w);
+        let tiles = r0[..w4]
+            .chunks_exact(TILE)
+            .zip(r1[..w4].chunks_exact(TILE))
+            .zip(r2[..w4].chunks_exact(TILE))
+            .zip(r3[..w4].chunks_exact(TILE));
+        for (it, (((a, b), c), d)) in tiles.enumerate() {
+            let columns: [[f32; TILE]; TILE] = std::array::from_fn(|p| [a[p], b[p], c[p], d[p]]);
+            let at = it * TILE * h + jt * TILE;
+            let out = &mut dst[at..at + (TILE - 1) * h + TILE];
+            for (p, column) in columns.iter().enumerate() {
+                out[p * h..p * h + TILE].copy_from_slice(column);
+            }
+        }
+    }
+    // The columns past the last whole tile, then the rows past the last band of four.
+    for j in 0..h {
+        let first = if j < h4 { w4 } else { 0 };
+        for i in first..w {
+            dst[i * h + j] = src[j * w + i];
+        }
+    }
+}
+
 /// Per-thread scratch of the x and y passes.
 #[derive(Default)]
 struct Scratch {
@@ -151,13 +186,9 @@ fn filter_slab_xy(slab: &mut [f32], nx: usize, s: &mut Scratch) {
     if nx > 1 {
         for rows in slab.chunks_mut(X_ROWS * nx) {
             let r = rows.len() / nx;
-            s.block.clear();
+            // The transpose writes every element: only the length is set here.
             s.block.resize(nx * r, 0.0);
-            for (j, row) in rows.chunks_exact(nx).enumerate() {
-                for (b, v) in s.block[j..].iter_mut().step_by(r).zip(row) {
-                    *b = *v;
-                }
-            }
+            transpose(rows, nx, &mut s.block, r);
             filter_lines(
                 &mut Contiguous {
                     buf: &mut s.block,
@@ -165,23 +196,27 @@ fn filter_slab_xy(slab: &mut [f32], nx: usize, s: &mut Scratch) {
                 },
                 &mut s.acc,
             );
-            for (j, row) in rows.chunks_exact_mut(nx).enumerate() {
-                for (v, b) in row.iter_mut().zip(s.block[j..].iter().step_by(r)) {
-                    *v = *b;
-                }
-            }
+            transpose(&s.block, r, rows, nx);
         }
     }
     // The slab's rows are the lines of the y pass, x its lanes.
     filter_lines(&mut Contiguous { buf: slab, w: nx }, &mut s.acc);
 }
 
-/// Lanes of the z pass filtered together: the rows of one y along z, this many samples
-/// wide, fill about half a second-level cache (256 KB), so the pass's three sweeps over
-/// them read memory once.
-fn z_lanes(nx: usize, nz: usize) -> usize {
-    const FLOATS: usize = 64 * 1024;
-    (FLOATS / nz.max(1)).max(16).min(nx)
+/// Samples of one z-slab the z pass filters together, at least: whole consecutive rows
+/// making a contiguous run of 8 KB in every slab, which the hardware prefetcher streams
+/// (runs of one 1 KB row, small enough for the three sweeps to stay in the second-level
+/// cache, take about 1.5 times as long at 256³).
+const Z_RUN: usize = 2048;
+
+/// Lanes of the z pass filtered at once, at most (16 KB of each slab): wider runs are
+/// filtered in blocks, which bounds the lane-wide accumulator and the lines of a block.
+const Z_LANES: usize = 4096;
+
+/// The run of each z-slab the z pass filters together: whole rows, `Z_RUN` samples at
+/// least, the slab at most.
+fn z_run(nx: usize, ny: usize) -> usize {
+    Z_RUN.div_ceil(nx).min(ny) * nx
 }
 
 /// Why the prefilter stopped.
@@ -201,9 +236,10 @@ impl From<Cancelled> for Refused {
 
 /// Turns samples (x fastest, dims all ≥ 1, len = nx·ny·nz) into interpolating cubic
 /// B-spline coefficients in place: x and y slab by slab (each slab checked for finite
-/// samples as it is first read), then z, each pass parallel, asking `cancel` before each
-/// of the two passes (a pass over a large volume is a fraction of a second). A refused
-/// prefilter leaves `data` partly filtered, the slab of the first non-finite sample not.
+/// samples as it is first read), then z run of rows by run of rows, each pass parallel,
+/// asking `cancel` before each of the two passes (a pass over a large volume is a
+/// fraction of a second). A refused prefilter leaves `data` partly filtered, the slab of
+/// the first non-finite sample not.
 pub(super) fn prefilter(
     data: &mut [f32],
     dims: [usize; 3],
@@ -216,7 +252,7 @@ pub(super) fn prefilter(
         .par_chunks_mut(plane)
         .enumerate()
         .map_init(Scratch::default, |s, (k, slab)| {
-            let finite = slab.iter().fold(true, |ok, v| ok & v.is_finite());
+            let finite = all_finite(slab);
             if finite {
                 filter_slab_xy(slab, nx, s);
             }
@@ -231,18 +267,24 @@ pub(super) fn prefilter(
     }
     cancel.check()?;
     if nz > 1 {
-        // Row r = k·ny + j, regrouped by j (all k of one j together), one allocation.
-        let mut slots: Vec<Option<&mut [f32]>> = (0..ny * nz).map(|_| None).collect();
-        for (r, row) in data.chunks_mut(nx).enumerate() {
-            slots[(r % ny) * nz + r / ny] = Some(row);
+        // Run g of slab k goes to slot g·nz + k (all k of one run together), one
+        // allocation; the runs of one g have the same length.
+        let run = z_run(nx, ny);
+        let runs = plane.div_ceil(run);
+        let mut slots: Vec<Option<&mut [f32]>> = (0..runs * nz).map(|_| None).collect();
+        for (k, slab) in data.chunks_mut(plane).enumerate() {
+            for (g, piece) in slab.chunks_mut(run).enumerate() {
+                slots[g * nz + k] = Some(piece);
+            }
         }
-        let mut rows: Vec<&mut [f32]> = slots.into_iter().flatten().collect();
-        let w = z_lanes(nx, nz);
-        rows.par_chunks_mut(nz)
+        let mut pieces: Vec<&mut [f32]> = slots.into_iter().flatten().collect();
+        pieces
+            .par_chunks_mut(nz)
             .for_each_init(Vec::new, |acc, group| {
+                let width = group[0].len();
                 let mut lo = 0;
-                while lo < nx {
-                    let hi = (lo + w).min(nx);
+                while lo < width {
+                    let hi = (lo + Z_LANES).min(width);
                     filter_lines(
                         &mut Strided {
                             rows: &mut *group,
@@ -437,9 +479,12 @@ mod tests {
             [150, 2, 3],
             [3, 2, 200],
             [4, 130, 2],
-            // Rows of 300 along z are filtered in two blocks of lanes.
             [300, 300, 1],
             [300, 1, 300],
+            // Runs of 21 rows along z: the last run of each slab holds 9.
+            [100, 30, 4],
+            // A run of one row wider than `Z_LANES`, filtered in two blocks of lanes.
+            [Z_LANES + 5, 2, 3],
         ] {
             let n = dims.iter().product::<usize>();
             let samples: Vec<f32> = (0..n)
@@ -451,6 +496,20 @@ mod tests {
             prefilter(&mut c, dims, Cancel::NEVER).unwrap();
             let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&c), bits(&reference), "{dims:?}");
+        }
+    }
+
+    #[test]
+    fn the_tiled_transpose_moves_every_sample_once() {
+        for (h, w) in [(1, 1), (4, 4), (3, 5), (8, 12), (9, 7), (32, 257)] {
+            let src: Vec<f32> = (0..h * w).map(|i| i as f32).collect();
+            let mut dst = vec![-1.0; h * w];
+            transpose(&src, w, &mut dst, h);
+            for j in 0..h {
+                for i in 0..w {
+                    assert_eq!(dst[i * h + j], src[j * w + i], "{h}x{w} at ({j}, {i})");
+                }
+            }
         }
     }
 
