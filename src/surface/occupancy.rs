@@ -255,3 +255,52 @@ fn boundary(dims: [usize; 3], occupied: &[bool]) -> Vec<[usize; 3]> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lattice::LatticeKind;
+    use crate::surface::band::pack;
+
+    #[test]
+    fn a_block_is_occupied_exactly_when_a_band_cell_lies_within_a_cube_side() {
+        for kind in LatticeKind::ALL {
+            let s = kind.coset_stride();
+            let mut state = 11u64;
+            let mut next = |n: i64| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (state >> 33) as i64 % n
+            };
+            // Runs and gaps along x, so that runs within a brick's row are merged and
+            // places apart are not.
+            let points: Vec<[i64; 3]> = (0..300)
+                .map(|_| [next(40), next(12), next(12)].map(|c| s * c))
+                .filter(|p| kind.contains(*p))
+                .collect();
+            let keys: Vec<_> = points.iter().map(|&p| pack(p)).collect();
+            let band = SurfaceBand::from_points(kind, &keys);
+            let occupancy = Occupancy::new(&band, s);
+            let block = occupancy.block as i64;
+            let lo = occupancy.lo.map(|c| c as i64);
+            let dims = occupancy.dims;
+            let cell =
+                |x: i64, a: usize| ((x - lo[a]).div_euclid(block)).clamp(0, dims[a] as i64 - 1);
+            for k in 0..dims[2] as i64 {
+                for j in 0..dims[1] as i64 {
+                    for i in 0..dims[0] as i64 {
+                        let near = points.iter().any(|p| {
+                            [i, j, k]
+                                .iter()
+                                .enumerate()
+                                .all(|(a, &b)| (cell(p[a] - s, a)..=cell(p[a] + s, a)).contains(&b))
+                        });
+                        let at = ((k as usize * dims[1] + j as usize) * dims[0]) + i as usize;
+                        assert_eq!(occupancy.occupied[at], near, "{kind:?} block {i} {j} {k}");
+                    }
+                }
+            }
+        }
+    }
+}
