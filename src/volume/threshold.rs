@@ -46,6 +46,27 @@ fn block_runs(ranges: &BlockRanges, grid: &ProductGrid, a: usize) -> Vec<(usize,
     runs
 }
 
+/// Calls `f` with each maximal span of indices whose consecutive block `runs` lie on one
+/// side, so neighbouring straddling blocks are evaluated as one box (one Y and Z pass
+/// over longer rows; the values are the same).
+fn for_same_side_spans(
+    runs: &[(usize, Range<usize>)],
+    side_of: impl Fn(usize) -> BlockSide,
+    mut f: impl FnMut(BlockSide, Range<usize>),
+) {
+    let mut rest = runs;
+    while let Some((first, _)) = rest.first() {
+        let side = side_of(*first);
+        let n = rest
+            .iter()
+            .position(|(b, _)| side_of(*b) != side)
+            .unwrap_or(rest.len());
+        let span = rest[0].1.start..rest[n - 1].1.end;
+        f(side, span);
+        rest = &rest[n..];
+    }
+}
+
 /// The sides of every point of `placement` at `iso`, from `spline` (the input's
 /// interpolating spline): set where its value is ≥ iso. `cancel` is asked once per
 /// z-run of blocks of every coset.
@@ -98,8 +119,11 @@ pub fn threshold_on_lattice(
         |(scratch, values), (bz, kz, chunk, (grid, runs, _), shape)| {
             cancel.check()?;
             for (by, jy) in &runs[1] {
-                for (bx, ix) in &runs[0] {
-                    let side = ranges.side([*bx, *by, bz], iso);
+                let side_of = |bx| ranges.side([bx, *by, bz], iso);
+                for_same_side_spans(&runs[0], side_of, |side, ix| {
+                    if side == BlockSide::Below {
+                        return;
+                    }
                     if side == BlockSide::Straddles {
                         let range = [ix.clone(), jy.clone(), kz.clone()];
                         evaluate_product_box(spline, grid, range, values, scratch);
@@ -123,7 +147,7 @@ pub fn threshold_on_lattice(
                             }
                         }
                     }
-                }
+                });
             }
             Ok::<(), Cancelled>(())
         },

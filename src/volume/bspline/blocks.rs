@@ -8,7 +8,7 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
-use super::separable::ProductGrid;
+use super::separable::{combine4, ProductGrid};
 use super::{BSpline, Tap};
 
 /// Cells per block side.
@@ -63,8 +63,39 @@ fn span(values: &[f32]) -> (f32, f32) {
 
 const EMPTY: (f32, f32) = (f32::INFINITY, f32::NEG_INFINITY);
 
+/// The element-wise least and greatest of some rows of coefficients.
+#[derive(Default)]
+struct RowSpans {
+    lo: Vec<f32>,
+    hi: Vec<f32>,
+}
+
+impl RowSpans {
+    /// Reduces the rows of length `n` in `rows` element-wise, in compares that vectorise
+    /// along the rows (a block's y-window first, so its x-windows are spanned once).
+    fn reduce(&mut self, rows: &[f32], n: usize) {
+        let mut rows = rows.chunks_exact(n);
+        let first = rows.next().unwrap_or(&[]);
+        self.lo.clear();
+        self.lo.extend_from_slice(first);
+        self.hi.clear();
+        self.hi.extend_from_slice(first);
+        for row in rows {
+            for ((lo, hi), &v) in self.lo.iter_mut().zip(&mut self.hi).zip(row) {
+                *lo = if v < *lo { v } else { *lo };
+                *hi = if v > *hi { v } else { *hi };
+            }
+        }
+    }
+
+    /// The least and greatest of the reduced rows over the entries `r`.
+    fn span(&self, r: Range<usize>) -> (f32, f32) {
+        (span(&self.lo[r.clone()]).0, span(&self.hi[r]).1)
+    }
+}
+
 impl BlockRanges {
-    /// The ranges of every block of `spline`: one pass over the coefficients (x then y per
+    /// The ranges of every block of `spline`: one pass over the coefficients (y then x per
     /// z-slice, in parallel over slices), then z over the slices' block ranges.
     pub fn of(spline: &BSpline) -> BlockRanges {
         let [nx, ny, nz] = spline.dims();
@@ -73,18 +104,12 @@ impl BlockRanges {
         let c = spline.coefficients();
         let slices: Vec<Vec<(f32, f32)>> = c
             .par_chunks(nx * ny)
-            .map(|slice| {
-                let mut rows = Vec::with_capacity(ny * bx);
-                for row in slice.chunks_exact(nx) {
-                    rows.extend((0..bx).map(|b| span(&row[window(b, nx)])));
-                }
-                let mut out = vec![EMPTY; by * bx];
+            .map_init(RowSpans::default, |rows, slice| {
+                let mut out = Vec::with_capacity(by * bx);
                 for b in 0..by {
-                    for y in window(b, ny) {
-                        for x in 0..bx {
-                            out[b * bx + x] = widen(out[b * bx + x], rows[y * bx + x]);
-                        }
-                    }
+                    let w = window(b, ny);
+                    rows.reduce(&slice[w.start * nx..w.end * nx], nx);
+                    out.extend((0..bx).map(|x| rows.span(window(x, nx))));
                 }
                 out
             })
@@ -146,17 +171,52 @@ fn index_span(taps: &[Tap]) -> Range<usize> {
     lo..hi + 1
 }
 
-/// Appends Σ_q w[q]·src[q] element-wise to `out`, summed as `combine4` sums it.
+/// The four length-`len` rows of `buf`, which starts at row `first`, that a tap reads.
 #[inline]
-fn extend4(out: &mut Vec<f32>, src: [&[f32]; 4], w: [f32; 4]) {
-    let [a, b, c, d] = src;
-    out.extend(
-        a.iter()
-            .zip(b)
-            .zip(c)
-            .zip(d)
-            .map(|(((a, b), c), d)| w[0] * a + w[1] * b + w[2] * c + w[3] * d),
-    );
+fn rows_from<'a>(buf: &'a [f32], first: usize, tap: &Tap, len: usize) -> [&'a [f32]; 4] {
+    tap.index.map(|i| &buf[(i - first) * len..][..len])
+}
+
+/// Whether a tap reads four consecutive coefficients (it is not folded at a face).
+fn unfolded(t: &Tap) -> bool {
+    let i = t.index[0];
+    t.index == [i, i + 1, i + 2, i + 3]
+}
+
+/// The X-pass reads of a box's taps: those in `middle` are unfolded, the others (the
+/// taps near the faces, at either end of the increasing positions) are gathered.
+#[derive(Debug, Clone, PartialEq)]
+struct XReads {
+    middle: Range<usize>,
+}
+
+impl XReads {
+    fn of(taps: &[Tap]) -> XReads {
+        let start = taps.iter().position(unfolded).unwrap_or(taps.len());
+        let end = taps.iter().rposition(unfolded).map_or(start, |i| i + 1);
+        let middle = if taps[start..end].iter().all(unfolded) {
+            start..end
+        } else {
+            0..0
+        };
+        XReads { middle }
+    }
+
+    /// The X pass of one coefficient row: out[i] = Σ_q w[q]·row[index[q]] for tap i,
+    /// read as one 4-wide slice in the middle.
+    #[inline]
+    fn pass(&self, row: &[f32], taps: &[Tap], out: &mut [f32]) {
+        let m = self.middle.clone();
+        for (o, t) in out[m.clone()].iter_mut().zip(&taps[m.clone()]) {
+            let v = &row[t.index[0]..][..4];
+            *o = t.w[0] * v[0] + t.w[1] * v[1] + t.w[2] * v[2] + t.w[3] * v[3];
+        }
+        let (head, tail) = (0..m.start, m.end..taps.len());
+        for i in head.chain(tail) {
+            let (t, v) = (&taps[i], taps[i].index.map(|i| row[i]));
+            out[i] = t.w[0] * v[0] + t.w[1] * v[1] + t.w[2] * v[2] + t.w[3] * v[3];
+        }
+    }
 }
 
 /// The values of `spline` at the points of `grid` whose indices lie in `range` (x
@@ -173,38 +233,37 @@ pub fn evaluate_product_box(
     let c = spline.coefficients();
     let [tx, ty, tz] = [0, 1, 2].map(|a| &grid.taps(a)[range[a].clone()]);
     let (ys, zs) = (index_span(ty), index_span(tz));
-    let (mx, my) = (tx.len(), ty.len());
+    let [mx, my, mz] = [tx.len(), ty.len(), tz.len()];
+    if mx * my * mz == 0 {
+        out.clear();
+        return;
+    }
     // X pass over the rows the box reads: xv[(z, y), i].
-    s.x.clear();
+    let x_reads = XReads::of(tx);
+    s.x.resize(zs.len() * ys.len() * mx, 0.0);
+    let mut xv = s.x.chunks_exact_mut(mx);
     for z in zs.clone() {
-        for y in ys.clone() {
-            let row = &c[(z * ny + y) * nx..(z * ny + y + 1) * nx];
-            s.x.extend(tx.iter().map(|t| {
-                let v = t.index.map(|i| row[i]);
-                t.w[0] * v[0] + t.w[1] * v[1] + t.w[2] * v[2] + t.w[3] * v[3]
-            }));
+        let plane = &c[z * ny * nx..][..ny * nx];
+        for (row, out) in plane[ys.start * nx..ys.end * nx]
+            .chunks_exact(nx)
+            .zip(&mut xv)
+        {
+            x_reads.pass(row, tx, out);
         }
     }
     // Y pass per slice: yv[z, j, i].
     let row_len = ys.len() * mx;
-    s.y.clear();
-    for zi in 0..zs.len() {
-        let slice = &s.x[zi * row_len..(zi + 1) * row_len];
-        for t in ty {
-            let r = t
-                .index
-                .map(|i| &slice[(i - ys.start) * mx..(i - ys.start + 1) * mx]);
-            extend4(&mut s.y, r, t.w);
+    s.y.resize(zs.len() * my * mx, 0.0);
+    for (slice, yz) in s.x.chunks_exact(row_len).zip(s.y.chunks_exact_mut(my * mx)) {
+        for (o, t) in yz.chunks_exact_mut(mx).zip(ty) {
+            combine4(o, rows_from(slice, ys.start, t, mx), t.w);
         }
     }
     // Z pass: out[k, j, i].
     let slab = my * mx;
-    out.clear();
-    for t in tz {
-        let r = t
-            .index
-            .map(|i| &s.y[(i - zs.start) * slab..(i - zs.start + 1) * slab]);
-        extend4(out, r, t.w);
+    out.resize(mz * slab, 0.0);
+    for (o, t) in out.chunks_exact_mut(slab).zip(tz) {
+        combine4(o, rows_from(&s.y, zs.start, t, slab), t.w);
     }
 }
 
@@ -246,12 +305,39 @@ mod tests {
     }
 
     #[test]
+    fn the_ranges_are_the_extremes_of_the_coefficients_each_block_reads() {
+        let s = spline([21, 18, 10]);
+        let ranges = BlockRanges::of(&s);
+        let [nx, ny, _] = s.dims();
+        let c = s.coefficients();
+        let [bx, by, bz] = ranges.blocks();
+        for b in (0..bz).flat_map(|z| (0..by).flat_map(move |y| (0..bx).map(move |x| [x, y, z]))) {
+            let mut want = EMPTY;
+            for z in window(b[2], s.dims()[2]) {
+                for y in window(b[1], ny) {
+                    for x in window(b[0], nx) {
+                        let v = c[(z * ny + y) * nx + x];
+                        want = widen(want, (v, v));
+                    }
+                }
+            }
+            assert_eq!(ranges.range(b), want, "block {b:?}");
+        }
+    }
+
+    #[test]
     fn a_box_gives_the_bits_of_the_whole_grid() {
         let s = spline([17, 12, 9]);
         let grid = ProductGrid::new(&s, [0.0, 0.2, 0.0], [0.5, 0.45, 0.7], [33, 25, 16]);
         let mut whole = vec![0.0; grid.len()];
         evaluate_product_grid(&s, &grid, &mut whole, None, Cancel::NEVER).unwrap();
         let [mx, my, _] = grid.dims();
+        // The whole x range reads both ways: folded taps at the faces, unfolded between.
+        let middle = XReads::of(grid.taps(0)).middle;
+        assert!(
+            middle.start > 0 && middle.end < 33 && middle.len() > 20,
+            "{middle:?}"
+        );
         let (mut out, mut scratch) = (Vec::new(), BoxScratch::default());
         for range in [
             [0..33, 0..25, 0..16],

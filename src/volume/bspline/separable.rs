@@ -60,7 +60,7 @@ impl ProductGrid {
 
 /// out = Σ_q w[q]·src[q], element-wise.
 #[inline]
-fn combine4(out: &mut [f32], src: [&[f32]; 4], w: [f32; 4]) {
+pub(super) fn combine4(out: &mut [f32], src: [&[f32]; 4], w: [f32; 4]) {
     let n = out.len();
     let [a, b, c, d] = src.map(|s| &s[..n]);
     for ((((o, a), b), c), d) in out.iter_mut().zip(a).zip(b).zip(c).zip(d) {
