@@ -287,24 +287,16 @@ impl SurfaceBand {
             .collect()
     }
 
-    /// A fold of the band cells over the bricks holding some, in parallel shares merged by
-    /// `merge`: `f` gets a brick's corner and its cells' places (offsets from the corner
-    /// by `BrickGrid::brick_offsets`).
-    pub(super) fn fold_bricks<T: Send>(
+    /// `f` on every brick holding band cells, in parallel: the brick's corner and its
+    /// cells' places (offsets from the corner by `BrickGrid::brick_offsets`).
+    pub(super) fn for_each_brick(
         &self,
-        init: impl Fn() -> T + Sync + Send,
-        f: impl Fn(&mut T, [i64; 3], &mut dyn Iterator<Item = usize>) + Sync + Send,
-        merge: impl Fn(T, T) -> T + Sync + Send,
-    ) -> T {
-        self.banded
-            .par_iter()
-            .with_min_len(1024)
-            .fold(&init, |mut acc, b| {
-                let corner = self.grid.brick_corner(b.brick as usize);
-                f(&mut acc, corner, &mut marked(b.marks));
-                acc
-            })
-            .reduce(&init, merge)
+        f: impl Fn([i64; 3], &mut dyn Iterator<Item = usize>) + Sync + Send,
+    ) {
+        self.banded.par_iter().with_min_len(256).for_each(|b| {
+            let corner = self.grid.brick_corner(b.brick as usize);
+            f(corner, &mut marked(b.marks));
+        });
     }
 
     /// The band cells' lowest and highest coordinates (lattice units); lo > hi when the

@@ -5,6 +5,10 @@
 //! Gaps between occupied blocks are traced through: restarting the tracer after each gap
 //! costs more than the few lattice steps it would save.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use rayon::prelude::*;
+
 use crate::geometry::at;
 
 use super::band::SurfaceBand;
@@ -55,34 +59,29 @@ impl Occupancy {
             |x: i64, a: usize| ((x - lo[a]) >> log_block).clamp(0, dims[a] as i64 - 1) as usize;
         let blocks = dims[0] * dims[1] * dims[2];
         let offsets = band.grid().brick_offsets();
-        let mark =
-            |occupied: &mut Vec<bool>, corner: [i64; 3], cells: &mut dyn Iterator<Item = usize>| {
-                for local in cells {
-                    let p = [0, 1, 2].map(|a| corner[a] + offsets[local][a]);
-                    let (i0, i1) = (cell(p[0] - stride, 0), cell(p[0] + stride, 0));
-                    let (j0, j1) = (cell(p[1] - stride, 1), cell(p[1] + stride, 1));
-                    let (k0, k1) = (cell(p[2] - stride, 2), cell(p[2] + stride, 2));
-                    // p ± stride spans one block side, so it meets one or two blocks per axis:
-                    // the corners of that range cover it, where a loop over the range would
-                    // compile to a memset call a row.
-                    for k in [k0, k1] {
-                        for j in [j0, j1] {
-                            let row = (k * dims[1] + j) * dims[0];
-                            occupied[row + i0] = true;
-                            occupied[row + i1] = true;
-                        }
+        // One grid for all threads: a mark is a relaxed store of true, which every thread
+        // may make to any block, and one grid touches far less fresh memory than a grid a
+        // share of the bricks.
+        let marks: Vec<AtomicBool> = (0..blocks).map(|_| AtomicBool::new(false)).collect();
+        band.for_each_brick(|corner, cells| {
+            for local in cells {
+                let p = [0, 1, 2].map(|a| corner[a] + offsets[local][a]);
+                let (i0, i1) = (cell(p[0] - stride, 0), cell(p[0] + stride, 0));
+                let (j0, j1) = (cell(p[1] - stride, 1), cell(p[1] + stride, 1));
+                let (k0, k1) = (cell(p[2] - stride, 2), cell(p[2] + stride, 2));
+                // p ± stride spans one block side, so it meets one or two blocks per axis:
+                // the corners of that range cover it, where a loop over the range would
+                // compile to a memset call a row.
+                for k in [k0, k1] {
+                    for j in [j0, j1] {
+                        let row = (k * dims[1] + j) * dims[0];
+                        marks[row + i0].store(true, Ordering::Relaxed);
+                        marks[row + i1].store(true, Ordering::Relaxed);
                     }
                 }
-            };
-        // Each thread marks its own grid over a share of the bricks; the grids are ORed.
-        let occupied = band.fold_bricks(
-            || vec![false; blocks],
-            mark,
-            |mut a, b| {
-                a.iter_mut().zip(&b).for_each(|(a, b)| *a |= b);
-                a
-            },
-        );
+            }
+        });
+        let occupied: Vec<bool> = marks.into_iter().map(AtomicBool::into_inner).collect();
         let (lo, block) = (lo.map(|c| c as f64), block as f64);
         let boundary = boundary(dims, &occupied);
         let boundary_groups = groups(dims, &boundary);
@@ -234,26 +233,27 @@ fn groups(dims: [usize; 3], blocks: &[[usize; 3]]) -> Vec<[usize; 3]> {
 fn boundary(dims: [usize; 3], occupied: &[bool]) -> Vec<[usize; 3]> {
     let [nx, ny, nz] = dims;
     let at = |i: usize, j: usize, k: usize| occupied[(k * ny + j) * nx + i];
-    let mut out = Vec::new();
-    for k in 0..nz {
-        for j in 0..ny {
-            for i in 0..nx {
-                let side = i == 0 || j == 0 || k == 0 || i + 1 == nx || j + 1 == ny || k + 1 == nz;
-                if at(i, j, k)
-                    && (side
-                        || !at(i - 1, j, k)
-                        || !at(i + 1, j, k)
-                        || !at(i, j - 1, k)
-                        || !at(i, j + 1, k)
-                        || !at(i, j, k - 1)
-                        || !at(i, j, k + 1))
-                {
-                    out.push([i, j, k]);
-                }
-            }
-        }
-    }
-    out
+    // Slice by slice in parallel, collected in slice order.
+    (0..nz)
+        .into_par_iter()
+        .flat_map_iter(|k| {
+            (0..ny).flat_map(move |j| {
+                (0..nx).filter_map(move |i| {
+                    let side =
+                        i == 0 || j == 0 || k == 0 || i + 1 == nx || j + 1 == ny || k + 1 == nz;
+                    let open = at(i, j, k)
+                        && (side
+                            || !at(i - 1, j, k)
+                            || !at(i + 1, j, k)
+                            || !at(i, j - 1, k)
+                            || !at(i, j + 1, k)
+                            || !at(i, j, k - 1)
+                            || !at(i, j, k + 1));
+                    open.then_some([i, j, k])
+                })
+            })
+        })
+        .collect()
 }
 
 #[cfg(test)]
