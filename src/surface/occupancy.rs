@@ -50,35 +50,48 @@ impl Occupancy {
             (lo.map(|c| c - 1), hi.map(|c| c + 1))
         };
         let block = BLOCK_CUBES * stride;
-        debug_assert!(block.count_ones() == 1, "a block is a power of two units");
-        let log_block = block.trailing_zeros();
         let dims =
             [0, 1, 2].map(|a| (((hi[a] - lo[a]) as u64).div_ceil(block as u64)).max(1) as usize);
-        // Floor division by a power of two is an arithmetic shift.
-        let cell =
-            |x: i64, a: usize| ((x - lo[a]) >> log_block).clamp(0, dims[a] as i64 - 1) as usize;
         let blocks = dims[0] * dims[1] * dims[2];
-        let offsets = band.grid().brick_offsets();
+        let grid = band.grid();
+        // Bricks are whole blocks (4 cube sides to 2), so every brick's corner lies at the
+        // same place in its block: a brick's place marks the same blocks relative to the
+        // block of the brick's corner, within −1 ..= 3 along each axis (a window of 5³).
+        let within = grid.brick_corner(0).map(|c| c.rem_euclid(block));
+        let within = [0, 1, 2].map(|a| (within[a] - lo[a]).rem_euclid(block));
+        let place_blocks: Vec<u128> = grid
+            .brick_offsets()
+            .iter()
+            .map(|d| {
+                let near = |a: usize| {
+                    [-stride, stride].map(|e| (within[a] + d[a] + e).div_euclid(block) + 1)
+                };
+                let (x, y, z) = (near(0), near(1), near(2));
+                let mut bits = 0u128;
+                for k in z {
+                    for j in y {
+                        for i in x {
+                            bits |= 1 << ((k * 5 + j) * 5 + i);
+                        }
+                    }
+                }
+                bits
+            })
+            .collect();
         // One grid for all threads: a mark is a relaxed store of true, which every thread
         // may make to any block, and one grid touches far less fresh memory than a grid a
         // share of the bricks.
         let marks: Vec<AtomicBool> = (0..blocks).map(|_| AtomicBool::new(false)).collect();
         band.for_each_brick(|corner, cells| {
-            for local in cells {
-                let p = [0, 1, 2].map(|a| corner[a] + offsets[local][a]);
-                let (i0, i1) = (cell(p[0] - stride, 0), cell(p[0] + stride, 0));
-                let (j0, j1) = (cell(p[1] - stride, 1), cell(p[1] + stride, 1));
-                let (k0, k1) = (cell(p[2] - stride, 2), cell(p[2] + stride, 2));
-                // p ± stride spans one block side, so it meets one or two blocks per axis:
-                // the corners of that range cover it, where a loop over the range would
-                // compile to a memset call a row.
-                for k in [k0, k1] {
-                    for j in [j0, j1] {
-                        let row = (k * dims[1] + j) * dims[0];
-                        marks[row + i0].store(true, Ordering::Relaxed);
-                        marks[row + i1].store(true, Ordering::Relaxed);
-                    }
-                }
+            let mut window = cells.fold(0u128, |w, local| w | place_blocks[local]);
+            let base = [0, 1, 2].map(|a| (corner[a] - lo[a]).div_euclid(block) - 1);
+            // Blocks off the grid are clamped onto its side, as each cell's would be.
+            let at = |a: usize, o: i64| (base[a] + o).clamp(0, dims[a] as i64 - 1) as usize;
+            while window != 0 {
+                let bit = window.trailing_zeros() as i64;
+                window &= window - 1;
+                let (i, j, k) = (at(0, bit % 5), at(1, (bit / 5) % 5), at(2, bit / 25));
+                marks[(k * dims[1] + j) * dims[0] + i].store(true, Ordering::Relaxed);
             }
         });
         let occupied: Vec<bool> = marks.into_iter().map(AtomicBool::into_inner).collect();
