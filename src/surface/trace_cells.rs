@@ -1,6 +1,6 @@
 //! The tracers' view of the surface: per lattice point its object bit and, for a band
 //! cell, its band slot, in one 32-bit word, kept in the band's own bricks. A brick that
-//! holds band cells stores one object bit per point beside the band's slot table; a
+//! holds band cells stores one object bit per point beside the band's marks; a
 //! brick that holds none is on one side of the surface throughout (two points of a brick
 //! on both sides would be joined by a path of face neighbours inside it, and the step
 //! where the path crosses would be a band cell), so one bit says which. Every object point
@@ -42,7 +42,7 @@ impl TraceCell {
 #[derive(Debug, Clone)]
 pub struct TraceCells {
     /// Per brick holding band cells (by the band's ordinal), its points' object bits in
-    /// the order of its slot table.
+    /// the order of its places.
     object: Vec<u64>,
     words_per_brick: usize,
     /// Per brick of the band's grid holding no band cell, whether its points are object.
