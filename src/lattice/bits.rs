@@ -112,10 +112,6 @@ impl LatticeBits {
         self.rows[c]
     }
 
-    pub fn words(&self) -> &[u64] {
-        &self.words
-    }
-
     /// Every coset's padded words, coset after coset (see `coset_words_mut`).
     pub fn words_mut(&mut self) -> &mut [u64] {
         &mut self.words
@@ -161,11 +157,6 @@ impl LatticeBits {
         } else {
             self.words[w] &= !mask;
         }
-    }
-
-    /// Bytes held.
-    pub fn bytes(&self) -> usize {
-        self.words.capacity() * 8
     }
 
     /// p's coset and sub-grid coordinates when they lie within the margin.

@@ -96,10 +96,6 @@ impl BrickGrid {
         }
     }
 
-    pub fn kind(&self) -> LatticeKind {
-        self.kind
-    }
-
     /// Bricks along each axis.
     pub fn dims(&self) -> [usize; 3] {
         self.dims
@@ -199,7 +195,7 @@ impl BrickGrid {
 
 /// A point's place within its coset's 4³ points of a brick, from its columns there.
 #[inline(always)]
-pub(super) fn local_of(l: [usize; 3]) -> usize {
+fn local_of(l: [usize; 3]) -> usize {
     let n = BRICK_CUBES as usize;
     (l[2] * n + l[1]) * n + l[0]
 }
