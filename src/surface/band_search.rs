@@ -74,9 +74,14 @@ pub fn band_of(classification: &Classification) -> (SurfaceBand, Vec<u64>) {
                     }
                 }
                 // Object bits: every point of a brick holding band cells, one point's
-                // of each other brick (it is on one side throughout).
+                // of each other brick (it is on one side throughout, so one row decides).
                 decided.clear();
-                decided.resize(bricks_x, false);
+                decided.extend(
+                    marks
+                        .chunks(words)
+                        .map(|m| m.iter().all(|&w| w == 0))
+                        .map(|unbanded| (unbanded, false)),
+                );
                 for (c, coset, j, k) in rows() {
                     let own = bits.row(c, j, k).expect("a row of the margin or the box");
                     let (word, shift) = place(coset, j, k);
@@ -88,11 +93,11 @@ pub fn band_of(classification: &Classification) -> (SurfaceBand, Vec<u64>) {
                         .min(bricks_x as i64 - 1);
                     for bx in first..=last {
                         let at = bx as usize;
-                        let banded = marks[at * words..][..words].iter().any(|&m| m != 0);
-                        if !banded && decided[at] {
+                        let (unbanded, seen) = &mut decided[at];
+                        if *unbanded && *seen {
                             continue;
                         }
-                        decided[at] = true;
+                        *seen = true;
                         let nibble = bits_at(own, bx * BRICK_STEPS - columns + 1, 4);
                         objects[at * words + word] |= nibble << shift;
                     }

@@ -521,13 +521,12 @@ fn reclassify(
         .filter(|&k| layout.contains(unpack(k)))
         .collect();
     let distances = estimator.distances(&cells, cancel)?;
-    let classes = cells.iter().zip(distances).filter_map(|(&k, d)| {
-        let i = layout.index(unpack(k))?;
-        Some((i, d? + offset >= 0.0))
-    });
     let mut bits = classification.bits().clone();
-    for (i, inside) in classes {
-        bits.set(layout.point(i), inside);
+    for (&k, d) in cells.iter().zip(distances) {
+        if let Some(d) = d {
+            // Every cell kept lies in the box (filtered above).
+            bits.set(unpack(k), d + offset >= 0.0);
+        }
     }
     Ok(Classification::from_bits(bits))
 }

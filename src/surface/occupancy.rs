@@ -57,8 +57,8 @@ impl Occupancy {
         // Bricks are whole blocks (4 cube sides to 2), so every brick's corner lies at the
         // same place in its block: a brick's place marks the same blocks relative to the
         // block of the brick's corner, within −1 ..= 3 along each axis (a window of 5³).
-        let within = grid.brick_corner(0).map(|c| c.rem_euclid(block));
-        let within = [0, 1, 2].map(|a| (within[a] - lo[a]).rem_euclid(block));
+        let corner = grid.brick_corner(0);
+        let within = [0, 1, 2].map(|a| (corner[a] - lo[a]).rem_euclid(block));
         let place_blocks: Vec<u128> = grid
             .brick_offsets()
             .iter()

@@ -136,6 +136,7 @@ pub fn threshold_on_lattice(
                             let row = &mut chunk[start..][..shape.row_words];
                             match side {
                                 BlockSide::Above => set_bits(row, ix.clone()),
+                                // Below spans returned above: their bits stay clear.
                                 BlockSide::Below => {}
                                 BlockSide::Straddles => {
                                     for (i, x) in ix.clone().zip(&mut v) {
