@@ -3,5 +3,6 @@
 pub mod ingest;
 pub mod lattice;
 pub mod nifti;
+pub mod postgres;
 pub mod reference_caster;
 pub mod server;
