@@ -301,6 +301,8 @@ pub struct ServeProcess {
     child: std::process::Child,
     log: std::sync::Arc<std::sync::Mutex<Vec<String>>>,
     pub dir: PathBuf,
+    /// Whether `dir` is this process's own, removed when it is dropped.
+    owns_dir: bool,
 }
 
 impl ServeProcess {
@@ -310,6 +312,17 @@ impl ServeProcess {
         flags.extend(["--data".into(), dir.clone().into_os_string()]);
         flags.extend(args.iter().map(|a| a.into()));
         Self::spawn(dir, open_files, &flags, &[])
+    }
+
+    /// One node of several on a data directory they share (`--data dir`): the directory is
+    /// the caller's and stays when this process ends.
+    pub fn start_shared(dir: &std::path::Path, args: &[&str]) -> ServeProcess {
+        let mut flags: Vec<std::ffi::OsString> = vec!["--addr".into(), "127.0.0.1:0".into()];
+        flags.extend(["--data".into(), dir.as_os_str().to_owned()]);
+        flags.extend(args.iter().map(|a| a.into()));
+        let mut node = Self::spawn(dir.to_path_buf(), None, &flags, &[]);
+        node.owns_dir = false;
+        node
     }
 
     /// The same with the address and the data directory from the environment
@@ -338,6 +351,9 @@ impl ServeProcess {
             .arg(format!(r#"{limit}exec "$0" serve "$@""#))
             .arg(env!("CARGO_BIN_EXE_latticeray"))
             .args(flags)
+            // A database in the caller's environment would turn every node into one of its
+            // cluster; tests that want one say so.
+            .env_remove("LATTICERAY_DATABASE_URL")
             .envs(env.iter().copied())
             .env_remove("LATTICERAY_TOKEN")
             .env("RUST_LOG", "info")
@@ -374,7 +390,14 @@ impl ServeProcess {
             child,
             log,
             dir,
+            owns_dir: true,
         }
+    }
+
+    /// Kills the process with SIGKILL, as a crash of its machine would, and reaps it.
+    pub fn kill(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
     }
 
     /// The log lines so far.
@@ -396,8 +419,9 @@ impl ServeProcess {
 
 impl Drop for ServeProcess {
     fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-        let _ = std::fs::remove_dir_all(&self.dir);
+        self.kill();
+        if self.owns_dir {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
     }
 }
