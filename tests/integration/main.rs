@@ -41,6 +41,7 @@ mod server_openapi;
 mod server_page;
 mod server_ready;
 mod server_restart;
+mod server_scaleout;
 mod server_views;
 mod stress_suite;
 mod surface_accuracy;
