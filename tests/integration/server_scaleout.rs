@@ -136,22 +136,52 @@ fn png(addr: SocketAddr, job: &str) -> Vec<u8> {
     r.body
 }
 
-/// The value of the sample `series` (name and labels, as written) in a node's /metrics;
-/// panics naming the node's metrics when it has no such line.
+/// The value of `series` in a node's /metrics: the sample with exactly these labels when
+/// it names some, else the sum over the name's samples whatever their labels (a node may
+/// label its counters). Panics showing the metrics when there is no such sample.
 fn metric(addr: SocketAddr, series: &str) -> f64 {
     let r = get(addr, "/metrics");
     assert_eq!(r.status, 200);
     let text = String::from_utf8_lossy(&r.body).to_string();
-    text.lines()
-        .find_map(|line| {
-            let value = line.strip_prefix(series)?.strip_prefix(' ')?;
+    let values: Vec<f64> = text
+        .lines()
+        .filter_map(|line| {
+            let rest = line.strip_prefix(series)?;
+            let value = match rest.strip_prefix(' ') {
+                Some(value) => value,
+                None if !series.contains('{') && rest.starts_with('{') => rest.split_once("} ")?.1,
+                None => return None,
+            };
             value.trim().parse::<f64>().ok()
         })
-        .unwrap_or_else(|| panic!("{addr}: no `{series}` in /metrics:\n{text}"))
+        .collect();
+    assert!(
+        !values.is_empty(),
+        "{addr}: no `{series}` in /metrics:\n{text}"
+    );
+    values.iter().sum()
 }
 
 fn metric_sum(nodes: &[&ServeProcess], series: &str) -> f64 {
     nodes.iter().map(|n| metric(n.addr, series)).sum()
+}
+
+/// The files and directories under `dir` whose path names `id`.
+fn paths_naming(dir: &Path, id: &str) -> Vec<PathBuf> {
+    let mut found = Vec::new();
+    let mut pending = vec![dir.to_path_buf()];
+    while let Some(d) = pending.pop() {
+        for entry in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let path = entry.path();
+            if path.to_string_lossy().contains(id) {
+                found.push(path.clone());
+            }
+            if path.is_dir() {
+                pending.push(path);
+            }
+        }
+    }
+    found
 }
 
 /// Jobs a node has run to success and stored (each finished run adds one).
@@ -201,9 +231,9 @@ fn jobs_in(addr: SocketAddr, status: &str) -> BTreeSet<String> {
         .collect()
 }
 
-/// Every job succeeded, seen from a node other than the one it was sent to, its image
-/// byte-identical to its scene's reference; every node lists exactly these jobs and none
-/// still queued or running.
+/// Every job succeeded and its image is byte-identical to its scene's reference, each
+/// asked of the nodes in turn (so mostly of nodes it was not sent to); every node lists
+/// exactly these jobs and none still queued or running.
 fn assert_all_succeeded(addrs: &[SocketAddr], jobs: &[(String, usize)], reference: &[Vec<u8>]) {
     for (i, (job, which)) in jobs.iter().enumerate() {
         let done = wait_finished(addrs[(i + 1) % addrs.len()], job);
@@ -472,7 +502,8 @@ fn server_scaleout_cancel_on_one_node_stops_the_job_on_another() {
         "{}",
         String::from_utf8_lossy(&image.body)
     );
-    assert!(!data.0.join("blobs/jobs").join(&job).exists());
+    let left = paths_naming(&data.0, &job);
+    assert!(left.is_empty(), "a cancelled job's files: {left:?}");
     assert_eq!(metric(b.addr, RUNS_STORED), 1.0, "only the next job stored");
 }
 

@@ -420,6 +420,14 @@ impl ServeProcess {
 impl Drop for ServeProcess {
     fn drop(&mut self) {
         self.kill();
+        // A failing test shows what the server said last.
+        if std::thread::panicking() {
+            let log = self.log();
+            eprintln!("--- the last log lines of the server on {}:", self.addr);
+            for line in &log[log.len().saturating_sub(20)..] {
+                eprintln!("{line}");
+            }
+        }
         if self.owns_dir {
             let _ = std::fs::remove_dir_all(&self.dir);
         }
