@@ -57,7 +57,7 @@ enum Command {
     },
     /// Run the HTTP service (see the README and api/openapi.json); LATTICERAY_TOKEN, when
     /// set, is the bearer token every endpoint but /healthz asks for.
-    Serve(latticeray::server::ServeArgs),
+    Serve(Box<latticeray::server::ServeArgs>),
     /// Print the service's OpenAPI 3.1 document (committed as api/openapi.json).
     Openapi,
     /// GET /healthz of a running service; exits non-zero unless it answers 200.

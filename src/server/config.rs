@@ -78,6 +78,21 @@ pub struct ServeArgs {
     /// they belong to).
     #[arg(long, env = "LATTICERAY_LOG_FORMAT", value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
+    /// PostgreSQL shared by several nodes (postgres://user@host:port/db): volumes, jobs
+    /// and the queue live there, and --data is then a directory every node shares (its
+    /// blobs). Without it, the embedded SQLite in --data serves one machine.
+    #[arg(long, env = "LATTICERAY_DATABASE_URL", hide_env_values = true)]
+    pub database_url: Option<String>,
+    /// Seconds a node's claim on a job lasts unless renewed: after a node dies, its jobs
+    /// run again elsewhere this long after its last renewal.
+    #[arg(long, env = "LATTICERAY_LEASE_S", default_value_t = 30)]
+    pub lease_s: u64,
+    /// Connections to the database this node keeps at most.
+    #[arg(long, env = "LATTICERAY_DATABASE_CONNECTIONS", default_value_t = 8)]
+    pub database_connections: usize,
+    /// This node's name in the database and its logs (default: host name and process id).
+    #[arg(long, env = "LATTICERAY_NODE_ID")]
+    pub node_id: Option<String>,
 }
 
 /// How `serve` writes its log.
@@ -107,6 +122,38 @@ pub struct Config {
     pub token: Option<String>,
     /// Origins allowed to call the API from a browser (CORS): empty for none, `*` for any.
     pub cors_origins: Vec<String>,
+    /// The shared database, when several nodes serve together.
+    pub database: Option<SharedDatabase>,
+}
+
+/// How a node joins the others on a shared database.
+#[derive(Clone)]
+pub struct SharedDatabase {
+    pub url: String,
+    pub lease: Duration,
+    pub connections: usize,
+    pub node_id: String,
+}
+
+impl std::fmt::Debug for SharedDatabase {
+    /// Without the URL, which may hold a password.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SharedDatabase")
+            .field("lease", &self.lease)
+            .field("connections", &self.connections)
+            .field("node_id", &self.node_id)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A node's default name: the host's and the process's.
+fn default_node_id() -> String {
+    let host = std::fs::read_to_string("/etc/hostname")
+        .ok()
+        .map(|h| h.trim().to_string())
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "node".into());
+    format!("{host}-{}", std::process::id())
 }
 
 const MIB: u64 = 1 << 20;
@@ -138,6 +185,16 @@ impl Config {
             },
             token,
             cors_origins: args.cors_origins.clone(),
+            database: args
+                .database_url
+                .clone()
+                .filter(|u| !u.is_empty())
+                .map(|url| SharedDatabase {
+                    url,
+                    lease: Duration::from_secs(args.lease_s.max(1)),
+                    connections: args.database_connections.max(2),
+                    node_id: args.node_id.clone().unwrap_or_else(default_node_id),
+                }),
         }
     }
 
@@ -162,6 +219,10 @@ impl Config {
             max_connections: 512,
             cors_origins: Vec::new(),
             log_format: LogFormat::Text,
+            database_url: None,
+            lease_s: 30,
+            database_connections: 8,
+            node_id: None,
         };
         let mut config = Config::from_args(&args);
         config.token = None;

@@ -108,6 +108,9 @@ impl IntoResponse for ApiError {
 pub enum StoreError {
     #[error("database: {0}")]
     Database(#[from] rusqlite::Error),
+    /// The shared database (PostgreSQL) failed or could not be reached.
+    #[error("shared database: {0}")]
+    Shared(String),
     /// `what` names the blob or directory, never a path of the server's file system.
     #[error("{what}: {source}")]
     Io {

@@ -37,6 +37,11 @@ static COUNTER: AtomicU64 = AtomicU64::new(0);
 /// A fresh job id: the hash of std's per-process random keys, the time and a counter,
 /// so it is unguessable from outside and unique.
 pub fn new_job_id() -> String {
+    unique(JOB_ID_PREFIX)
+}
+
+/// `prefix` + 128 bits that no other call, process or host gives.
+pub fn unique(prefix: &str) -> String {
     let random = RandomState::new();
     let mut mix = random.build_hasher();
     mix.write_u64(COUNTER.fetch_add(1, Ordering::Relaxed));
@@ -49,7 +54,7 @@ pub fn new_job_id() -> String {
     h.update(random.hash_one(nanos).to_le_bytes());
     h.update(nanos.to_le_bytes());
     h.update(std::process::id().to_le_bytes());
-    from_digest(JOB_ID_PREFIX, h)
+    from_digest(prefix, h)
 }
 
 /// Milliseconds since the Unix epoch.

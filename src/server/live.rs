@@ -5,8 +5,12 @@ use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 
+use super::queue::Held;
+
 #[derive(Debug, Default)]
 pub struct JobControl {
+    /// The claim the job runs under (`JobRecord::claim`).
+    claim: u32,
     /// f64 bits of the progress 0..1.
     progress: AtomicU64,
     cancel: AtomicBool,
@@ -42,8 +46,11 @@ impl LiveJobs {
         self.jobs.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    pub fn start(&self, id: &str) -> Arc<JobControl> {
-        let control = Arc::new(JobControl::default());
+    pub fn start(&self, id: &str, claim: u32) -> Arc<JobControl> {
+        let control = Arc::new(JobControl {
+            claim,
+            ..JobControl::default()
+        });
         self.jobs().insert(id.to_string(), control.clone());
         control
     }
@@ -54,5 +61,17 @@ impl LiveJobs {
 
     pub fn get(&self, id: &str) -> Option<Arc<JobControl>> {
         self.jobs().get(id).cloned()
+    }
+
+    /// The running jobs' claims and progress, for their leases.
+    pub fn held(&self) -> Vec<Held> {
+        self.jobs()
+            .iter()
+            .map(|(id, c)| Held {
+                id: id.clone(),
+                claim: c.claim,
+                progress: c.progress(),
+            })
+            .collect()
     }
 }

@@ -8,6 +8,7 @@ use std::sync::{Mutex, MutexGuard};
 
 use crate::job::stats::Timings;
 
+use super::queue::ClaimStats;
 use super::store::JobStatus;
 
 #[derive(Default)]
@@ -47,6 +48,8 @@ pub struct Snapshot {
     pub jobs: Vec<(JobStatus, u64)>,
     pub cache_bytes: usize,
     pub cache_entries: usize,
+    /// This node's claims, where the queue is shared.
+    pub claims: Option<ClaimStats>,
 }
 
 impl Metrics {
@@ -178,6 +181,37 @@ impl Metrics {
             "latticeray_decodes_peak {}",
             self.decodes_peak.load(Ordering::Relaxed)
         );
+        if let Some(claims) = &s.claims {
+            render_claims(&mut out, claims);
+        }
         out
     }
+}
+
+/// A shared queue's counters of this node.
+fn render_claims(out: &mut String, c: &ClaimStats) {
+    for (name, help, value) in [
+        ("claims_total", "Jobs this node claimed.", c.claims),
+        (
+            "lease_expiries_total",
+            "Claims of jobs whose previous holder's lease had run out.",
+            c.lease_expiries,
+        ),
+        (
+            "reruns_total",
+            "Claims of jobs that had been claimed before.",
+            c.reruns,
+        ),
+    ] {
+        let _ = writeln!(out, "# HELP latticeray_{name} {help}");
+        let _ = writeln!(out, "# TYPE latticeray_{name} counter");
+        let _ = writeln!(out, "latticeray_{name} {value}");
+    }
+    let _ = writeln!(
+        out,
+        "# HELP latticeray_claim_seconds Time of this node's successful claim queries."
+    );
+    let _ = writeln!(out, "# TYPE latticeray_claim_seconds summary");
+    let _ = writeln!(out, "latticeray_claim_seconds_sum {}", c.claim_seconds);
+    let _ = writeln!(out, "latticeray_claim_seconds_count {}", c.claims);
 }

@@ -33,6 +33,7 @@ mod worker;
 
 use std::io::IsTerminal;
 use std::net::SocketAddr;
+use std::path::Path;
 use std::sync::{Arc, Mutex};
 
 use tokio::sync::oneshot;
@@ -43,11 +44,12 @@ pub use healthcheck::healthcheck;
 pub use openapi::openapi_json;
 
 use cache::StageCache;
+use config::SharedDatabase;
 use live::LiveJobs;
 use metrics::Metrics;
-use queue::{BoundedQueue, JobQueue};
+use queue::{JobQueue, LocalQueue};
 use state::AppState;
-use store::{FileBlobs, JobStatus, SqliteStore, Store};
+use store::{BlobStore, FileBlobs, JobStatus, PgClient, PgQueue, PgStore, SqliteStore, Store};
 
 /// A service started by `start`; `stop` ends it.
 pub struct RunningServer {
@@ -86,21 +88,55 @@ fn io_error(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> ServerErro
     }
 }
 
-/// Opens the store in `config.data_dir`, queues the jobs left unfinished and makes the
-/// job pool.
+/// Opens the store (SQLite in `config.data_dir`, or the shared database), queues the jobs
+/// left unfinished and makes the job pool.
 fn open(config: Config) -> Result<(Arc<AppState>, rayon::ThreadPool), ServerError> {
     let dir = config.data_dir.clone();
     std::fs::create_dir_all(&dir).map_err(io_error(&dir))?;
-    let spool_dir = dir.join("spool");
+    // Each node spools its own uploads, even in a directory several nodes share.
+    let spool_dir = match &config.database {
+        None => dir.join("spool"),
+        Some(db) => dir.join("spool").join(file_name_of(&db.node_id)),
+    };
     // Uploads a previous process was receiving are incomplete: nothing refers to them.
     if spool_dir.exists() {
         std::fs::remove_dir_all(&spool_dir).map_err(io_error(&spool_dir))?;
     }
     std::fs::create_dir_all(&spool_dir).map_err(io_error(&spool_dir))?;
-    let store = SqliteStore::open(&dir.join("latticeray.sqlite3"))?;
+    let (store, blobs, queue) = match &config.database {
+        None => open_local(&dir, config.queue_capacity)?,
+        Some(db) => open_shared(&dir, db)?,
+    };
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("latticeray-job-{i}"))
+        .build()
+        .map_err(|e| ServerError::Runtime(e.to_string()))?;
+    let config_decodes = config.concurrent_decodes;
+    let state = Arc::new(AppState {
+        cache: StageCache::new(config.cache_bytes),
+        config,
+        store,
+        blobs,
+        queue,
+        live: LiveJobs::default(),
+        metrics: Metrics::default(),
+        spool_dir,
+        submit: Mutex::new(()),
+        decodes: tokio::sync::Semaphore::new(config_decodes),
+        readiness: readiness::Readiness::default(),
+    });
+    Ok((state, pool))
+}
+
+/// The store, blobs and queue of one machine, in `dir`: the queue refilled with the jobs
+/// a previous process left queued or running.
+fn open_local(dir: &Path, capacity: usize) -> Result<Parts, ServerError> {
+    let store = Arc::new(SqliteStore::open(&dir.join("latticeray.sqlite3"))?);
     let requeued = store.requeue_interrupted()?;
     let blobs = FileBlobs::open(dir.join("blobs"))?;
-    let queue = BoundedQueue::new(config.queue_capacity);
+    let queue = LocalQueue::new(capacity, store.clone());
     let pending = store.jobs(Some(JobStatus::Queued))?;
     for job in &pending {
         queue.push_recovered(job.id.clone());
@@ -112,28 +148,41 @@ fn open(config: Config) -> Result<(Arc<AppState>, rayon::ThreadPool), ServerErro
             "jobs from before the restart queued again"
         );
     }
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .thread_name(|i| format!("latticeray-job-{i}"))
-        .build()
-        .map_err(|e| ServerError::Runtime(e.to_string()))?;
-    let config_decodes = config.concurrent_decodes;
-    let state = Arc::new(AppState {
-        cache: StageCache::new(config.cache_bytes),
-        config,
-        store: Arc::new(store),
-        blobs: Arc::new(blobs),
-        queue: Arc::new(queue),
-        live: LiveJobs::default(),
-        metrics: Metrics::default(),
-        spool_dir,
-        submit: Mutex::new(()),
-        decodes: tokio::sync::Semaphore::new(config_decodes),
-        readiness: readiness::Readiness::default(),
-    });
-    Ok((state, pool))
+    Ok((store, Arc::new(blobs), Arc::new(queue)))
 }
+
+/// The store and queue in the shared database and the blobs in the shared `dir`: jobs a
+/// dead node held run again once their leases run out.
+fn open_shared(dir: &Path, db: &SharedDatabase) -> Result<Parts, ServerError> {
+    let client = Arc::new(PgClient::new(&db.url, db.connections)?);
+    let store = PgStore::open(client.clone(), db.node_id.clone())?;
+    let blobs = FileBlobs::open_shared(dir.join("blobs"))?;
+    let queue = PgQueue::new(client, db.node_id.clone(), db.lease);
+    tracing::info!(
+        node = db.node_id,
+        lease_s = db.lease.as_secs(),
+        "joined the shared database"
+    );
+    Ok((Arc::new(store), Arc::new(blobs), Arc::new(queue)))
+}
+
+/// A node id as one safe file name: what is not [A-Za-z0-9_.-] becomes `_`.
+fn file_name_of(node_id: &str) -> String {
+    let name: String = node_id
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || "_.-".contains(c) {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("node_{name}")
+}
+
+/// What `open` opens: records, bytes and the queue.
+type Parts = (Arc<dyn Store>, Arc<dyn BlobStore>, Arc<dyn JobQueue>);
 
 /// Opens the store in `config.data_dir`, queues the jobs left unfinished, starts the
 /// workers and listens. Call on a tokio runtime.
@@ -144,7 +193,10 @@ pub async fn start(config: Config) -> Result<RunningServer, ServerError> {
             addr: config.addr.to_string(),
             source,
         })?;
-    let (state, pool) = open(config)?;
+    // Opening blocks on the disk and maybe on the shared database.
+    let (state, pool) = tokio::task::spawn_blocking(move || open(config))
+        .await
+        .map_err(|e| ServerError::Runtime(e.to_string()))??;
     worker::spawn(state.clone(), Arc::new(pool))
         .map_err(|e| ServerError::Runtime(format!("cannot start the dispatchers: {e}")))?;
     let addr = listener.local_addr().map_err(ServerError::Http)?;

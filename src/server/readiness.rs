@@ -33,10 +33,10 @@ impl Readiness {
 }
 
 fn probe(state: &AppState) -> Result<(), String> {
-    state
-        .store
-        .probe_write()
-        .map_err(|e| format!("the store cannot be written: {e}"))?;
+    state.store.probe_write().map_err(|e| {
+        let engine = state.store.engine();
+        format!("the store ({engine} database) cannot be written: {e}")
+    })?;
     state
         .blobs
         .probe_write()

@@ -118,4 +118,8 @@ pub struct JobList {
 pub struct Health {
     /// `ok`.
     pub status: String,
+    /// On `/readyz`: the database the records are in, `sqlite` (one machine) or
+    /// `postgresql` (shared by several nodes).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub database: Option<String>,
 }

@@ -1,6 +1,7 @@
-//! Job workers: `concurrent_jobs` dispatcher threads take ids from the queue and run each
-//! job's stages in one rayon pool sized to the machine (never on the async runtime's
-//! threads).
+//! Job workers: `concurrent_jobs` dispatcher threads take claimed jobs from the queue and
+//! run each job's stages in one rayon pool sized to the machine (never on the async
+//! runtime's threads). Where claims lapse (a shared queue), a lease keeper renews the
+//! claims of the running jobs and cancels those whose claim this node lost.
 //! A job's progress callback publishes its progress and answers false once the job is
 //! cancelled or past its time limit; a panic fails only that job.
 
@@ -8,32 +9,58 @@ use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crate::job::{JobError, JobOutput, Progress, Scene};
 
-use super::error::StoreError;
 use super::runner::{run_job, RunError};
 use super::state::AppState;
 use super::store::{JobRecord, JobStatus};
 
-/// Starts the dispatcher threads; they end when the queue is closed.
+/// Starts the dispatcher threads (and the lease keeper, where claims lapse); they end
+/// when the queue is closed.
 pub fn spawn(
     state: Arc<AppState>,
     pool: Arc<rayon::ThreadPool>,
 ) -> std::io::Result<Vec<JoinHandle<()>>> {
-    (0..state.config.concurrent_jobs)
+    let mut threads = (0..state.config.concurrent_jobs)
         .map(|n| {
             let (state, pool) = (state.clone(), pool.clone());
             std::thread::Builder::new()
                 .name(format!("latticeray-dispatch-{n}"))
                 .spawn(move || {
-                    while let Some(id) = state.queue.pop() {
-                        execute(&state, &pool, &id);
+                    while let Some(job) = state.queue.claim() {
+                        execute(&state, &pool, job);
                     }
                 })
         })
-        .collect()
+        .collect::<std::io::Result<Vec<_>>>()?;
+    if let Some(every) = state.queue.lease_renewal() {
+        let state = state.clone();
+        threads.push(
+            std::thread::Builder::new()
+                .name("latticeray-lease".into())
+                .spawn(move || keep_leases(&state, every))?,
+        );
+    }
+    Ok(threads)
+}
+
+/// Renews the running jobs' claims every `every` until the queue closes; a job whose
+/// claim was lost stops at its next progress check, and its results are not kept.
+fn keep_leases(state: &AppState, every: Duration) {
+    loop {
+        std::thread::sleep(every);
+        let Some(lost) = state.queue.renew(&state.live.held()) else {
+            return;
+        };
+        for id in lost {
+            if let Some(control) = state.live.get(&id).filter(|c| !c.is_cancelled()) {
+                tracing::info!(id, "claim lost: the job was cancelled or taken over");
+                control.cancel();
+            }
+        }
+    }
 }
 
 fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
@@ -67,24 +94,17 @@ impl Outcome {
 type Runner = dyn Fn(&AppState, &rayon::ThreadPool, &Scene, Progress<'_>) -> Result<JobOutput, RunError>
     + Sync;
 
-/// Runs one job, if it is still queued (a cancelled job is skipped).
-fn execute(state: &AppState, pool: &rayon::ThreadPool, id: &str) {
-    execute_with(state, pool, id, &run_job)
+/// Runs one claimed job.
+fn execute(state: &AppState, pool: &rayon::ThreadPool, job: JobRecord) {
+    execute_with(state, pool, &job, &run_job)
 }
 
-fn execute_with(state: &AppState, pool: &rayon::ThreadPool, id: &str, runner: &Runner) {
-    let span = tracing::info_span!("job", id);
+fn execute_with(state: &AppState, pool: &rayon::ThreadPool, record: &JobRecord, runner: &Runner) {
+    let id = record.id.as_str();
+    let span = tracing::info_span!("job", id, claim = record.claim);
     let _entered = span.enter();
-    let record = match claim(state, id) {
-        Ok(Some(r)) => r,
-        Ok(None) => return,
-        Err(e) => {
-            tracing::error!(error = %e, "cannot start the job");
-            return;
-        }
-    };
     tracing::info!("running");
-    let control = state.live.start(id);
+    let control = state.live.start(id, record.claim);
     let deadline = Instant::now() + state.config.job_time_limit;
     let timed_out = AtomicBool::new(false);
     let progress = |f: f64| {
@@ -110,7 +130,7 @@ fn execute_with(state: &AppState, pool: &rayon::ThreadPool, id: &str, runner: &R
             error: None,
             stats: None,
         },
-        Ok(Ok(output)) => match save_results(state, id, &output) {
+        Ok(Ok(output)) => match save_results(state, record, &output) {
             Ok(stats) => {
                 state
                     .metrics
@@ -142,13 +162,13 @@ fn execute_with(state: &AppState, pool: &rayon::ThreadPool, id: &str, runner: &R
     };
     // Before the status says so, so that a failed job is never seen with files.
     if outcome.status != JobStatus::Succeeded {
-        remove_results(state, id);
+        remove_results(state, record);
     }
-    // A job cancelled while it ran is already `canceled`: the transition then changes
-    // nothing, and results stored meanwhile are removed.
-    match state.store.transition(
-        id,
-        JobStatus::Running,
+    // A job cancelled while it ran is already `canceled`, and one whose claim lapsed is
+    // another node's: the end then changes nothing, and results stored meanwhile (under
+    // this claim only) are removed.
+    match state.queue.finish(
+        record,
         outcome.status,
         outcome.error.as_deref(),
         outcome.stats.as_deref(),
@@ -157,42 +177,31 @@ fn execute_with(state: &AppState, pool: &rayon::ThreadPool, id: &str, runner: &R
             tracing::info!(status = outcome.status.as_str(), error = ?outcome.error, "done")
         }
         Ok(false) => {
-            remove_results(state, id);
-            tracing::info!(status = "canceled", "done: cancelled while it ran");
+            remove_results(state, record);
+            tracing::info!("done: cancelled or taken over while it ran");
         }
         Err(e) => {
-            remove_results(state, id);
+            remove_results(state, record);
             tracing::error!(error = %e, "cannot record the job's end");
         }
     }
     state.live.finish(id);
 }
 
-/// Removes whatever results a job that did not succeed left behind.
-fn remove_results(state: &AppState, id: &str) {
-    if let Err(e) = state.blobs.delete(&JobRecord::result_dir(id)) {
+/// Removes whatever results the run of `job` under its claim left behind.
+fn remove_results(state: &AppState, job: &JobRecord) {
+    if let Err(e) = state.blobs.delete(&job.result_dir()) {
         tracing::warn!(error = %e, "cannot remove the results of a job that did not succeed");
     }
 }
 
-/// Moves the job from queued to running; None when it is no longer queued.
-fn claim(state: &AppState, id: &str) -> Result<Option<JobRecord>, StoreError> {
-    if !state
-        .store
-        .transition(id, JobStatus::Queued, JobStatus::Running, None, None)?
-    {
-        return Ok(None);
-    }
-    state.store.job(id)
-}
-
-/// Writes the frames' files (and the animation) as the job's blobs, by the names the
-/// command line gives them; returns stats.json.
-fn save_results(state: &AppState, id: &str, output: &JobOutput) -> Result<String, String> {
+/// Writes the frames' files (and the animation) as the job's blobs of its claim, by the
+/// names the command line gives them; returns stats.json.
+fn save_results(state: &AppState, job: &JobRecord, output: &JobOutput) -> Result<String, String> {
     output.put_files(&mut |file: &str, bytes: &[u8]| {
         state
             .blobs
-            .put(&JobRecord::result_key(id, file), bytes)
+            .put(&job.result_key(file), bytes)
             .map_err(|e| e.to_string())
     })?;
     serde_json::to_string(&output.stats).map_err(|e| e.to_string())
@@ -216,8 +225,10 @@ mod tests {
             error: None,
             stats: None,
             created_ms: 0,
+            claim: 0,
         };
         state.store.insert_job(&record, None).unwrap();
+        state.queue.push(id.into()).unwrap();
     }
 
     #[test]
@@ -228,19 +239,21 @@ mod tests {
         let (state, pool) = open(config).unwrap();
         queue_job(&state, "job_panics");
         queue_job(&state, "job_after");
-        execute_with(&state, &pool, "job_panics", &|_, pool, _, _| {
+        let claimed = state.queue.claim().unwrap();
+        assert_eq!(claimed.id, "job_panics");
+        execute_with(&state, &pool, &claimed, &|_, pool, _, _| {
             pool.install(|| panic!("boom in the renderer"))
         });
         let failed = state.store.job("job_panics").unwrap().unwrap();
         assert_eq!(failed.status, JobStatus::Failed);
         let error = failed.error.unwrap_or_default();
         assert!(error.contains("boom in the renderer"), "{error}");
-        execute(&state, &pool, "job_after");
+        execute(&state, &pool, state.queue.claim().unwrap());
         let after = state.store.job("job_after").unwrap().unwrap();
         assert_eq!(after.status, JobStatus::Succeeded, "{:?}", after.error);
         assert!(state
             .blobs
-            .get(&JobRecord::result_key("job_after", IMAGE_FILE))
+            .get(&after.result_key(IMAGE_FILE))
             .unwrap()
             .is_some());
         let _ = std::fs::remove_dir_all(&dir);

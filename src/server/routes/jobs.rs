@@ -193,6 +193,7 @@ pub async fn submit_job(
             error: None,
             stats: None,
             created_ms: now_ms(),
+            claim: 0,
         };
         let _submitting = s.submit.lock().unwrap_or_else(|e| e.into_inner());
         if s.queue.len() >= s.config.queue_capacity {
@@ -408,18 +409,16 @@ pub(super) async fn result_file(
         ResultFile::Job(name) => name.to_string(),
     };
     let bytes = blocking(&state, move |s| {
-        s.blobs
-            .get(&JobRecord::result_key(&job.id, &name))?
-            .ok_or_else(|| {
-                ApiError::new(
-                    StatusCode::NOT_FOUND,
-                    "not_asked",
-                    format!(
-                        "job {} has no {name}: its scene's `outputs` did not ask for \"{output}\"",
-                        job.id
-                    ),
-                )
-            })
+        s.blobs.get(&job.result_key(&name))?.ok_or_else(|| {
+            ApiError::new(
+                StatusCode::NOT_FOUND,
+                "not_asked",
+                format!(
+                    "job {} has no {name}: its scene's `outputs` did not ask for \"{output}\"",
+                    job.id
+                ),
+            )
+        })
     })
     .await?;
     Ok(([(header::CONTENT_TYPE, content_type)], Body::from(bytes)).into_response())

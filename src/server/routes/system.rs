@@ -19,6 +19,7 @@ use crate::server::views::Health;
 pub async fn healthz() -> Json<Health> {
     Json(Health {
         status: "ok".into(),
+        database: None,
     })
 }
 
@@ -40,6 +41,7 @@ pub async fn readyz(State(state): State<Arc<AppState>>) -> Result<Json<Health>, 
     .await?;
     Ok(Json(Health {
         status: "ready".into(),
+        database: Some(state.store.engine().into()),
     }))
 }
 
@@ -66,6 +68,7 @@ pub async fn metrics(State(state): State<Arc<AppState>>) -> Result<impl IntoResp
             jobs: s.store.count_jobs()?,
             cache_bytes: s.cache.bytes(),
             cache_entries: s.cache.len(),
+            claims: s.queue.claim_stats(),
         };
         Ok(s.metrics.render(&snapshot))
     })

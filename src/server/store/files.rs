@@ -11,7 +11,14 @@ use crate::server::error::StoreError;
 
 pub struct FileBlobs {
     root: PathBuf,
+    /// Unique to this process, in its temporaries' names: nodes on other hosts sharing
+    /// the directory may have the same process id.
+    writer: String,
 }
+
+/// How old a temporary must be before a node sharing the directory removes it: older
+/// than any write takes, so it was left by a node that died.
+const SHARED_ORPHAN_AGE: std::time::Duration = std::time::Duration::from_secs(3600);
 
 static NEXT_TEMP: AtomicU64 = AtomicU64::new(0);
 
@@ -23,41 +30,57 @@ fn io(key: &str) -> impl FnOnce(std::io::Error) -> StoreError + '_ {
     }
 }
 
-/// Removes the temporaries (`.….tmp`) under `dir` that a process killed mid-write left;
-/// returns how many.
-fn remove_orphans(dir: &Path) -> std::io::Result<usize> {
+/// Removes the temporaries (`.….tmp`) under `dir` that a process killed mid-write left,
+/// those at least `min_age` old; returns how many.
+fn remove_orphans(dir: &Path, min_age: std::time::Duration) -> std::io::Result<usize> {
     let mut removed = 0;
     for entry in fs::read_dir(dir)? {
         let entry = entry?;
         let name = entry.file_name();
         let name = name.to_string_lossy();
         if entry.file_type()?.is_dir() {
-            removed += remove_orphans(&entry.path())?;
+            removed += remove_orphans(&entry.path(), min_age)?;
         } else if name.starts_with('.') && name.ends_with(".tmp") {
-            fs::remove_file(entry.path())?;
-            removed += 1;
+            let age = entry.metadata()?.modified()?.elapsed().unwrap_or_default();
+            if age >= min_age {
+                fs::remove_file(entry.path())?;
+                removed += 1;
+            }
         }
     }
     Ok(removed)
 }
 
 impl FileBlobs {
-    /// Opens the blob directory (created if missing) and removes the temporaries a
-    /// previous process left: nothing refers to them.
+    /// Opens the blob directory of one machine (created if missing) and removes the
+    /// temporaries a previous process left: nothing refers to them.
     pub fn open(root: PathBuf) -> Result<FileBlobs, StoreError> {
+        FileBlobs::open_leaving(root, std::time::Duration::ZERO)
+    }
+
+    /// Opens a blob directory shared by several nodes: only temporaries too old to be
+    /// another node's write in progress are removed.
+    pub fn open_shared(root: PathBuf) -> Result<FileBlobs, StoreError> {
+        FileBlobs::open_leaving(root, SHARED_ORPHAN_AGE)
+    }
+
+    fn open_leaving(root: PathBuf, min_age: std::time::Duration) -> Result<FileBlobs, StoreError> {
         let what = |source| StoreError::Io {
             what: "the blob directory".into(),
             source,
         };
         fs::create_dir_all(&root).map_err(what)?;
-        let removed = remove_orphans(&root).map_err(what)?;
+        let removed = remove_orphans(&root, min_age).map_err(what)?;
         if removed > 0 {
             tracing::info!(
                 removed,
                 "temporary blob files of an interrupted write removed"
             );
         }
-        Ok(FileBlobs { root })
+        Ok(FileBlobs {
+            root,
+            writer: crate::server::ids::unique(""),
+        })
     }
 
     /// Keys come from the server's own ids ([a-z0-9_]) and fixed names; `..` and absolute
@@ -98,7 +121,7 @@ impl BlobStore for FileBlobs {
         fs::create_dir_all(&dir).map_err(io(key))?;
         let temp = dir.join(format!(
             ".{}.{}.tmp",
-            std::process::id(),
+            self.writer,
             NEXT_TEMP.fetch_add(1, Ordering::Relaxed)
         ));
         let result = (|| {

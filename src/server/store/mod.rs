@@ -1,15 +1,18 @@
 //! Durable state behind two narrow traits, so a shared database and an object store can
 //! replace the local ones: `Store` holds the records (volumes, jobs, their status and
 //! stats), `BlobStore` the bytes (volume samples, job results). The local versions are
-//! SQLite (`SqliteStore`) and files written atomically (`FileBlobs`), both in --data DIR.
+//! SQLite (`SqliteStore`) and files written atomically (`FileBlobs`), both in --data DIR;
+//! several nodes share PostgreSQL (`PgStore`, with `PgQueue`) and a shared --data DIR.
 
 mod files;
+mod postgres;
 mod records;
 mod sqlite;
 
 use std::io::{Read, Write};
 
 pub use files::FileBlobs;
+pub use postgres::{PgClient, PgQueue, PgStore};
 pub use records::{JobRecord, JobStatus, VolumeRecord, VolumeSource};
 pub use sqlite::SqliteStore;
 
@@ -52,6 +55,8 @@ pub trait Store: Send + Sync {
     fn count_jobs(&self) -> Result<Vec<(JobStatus, u64)>, StoreError>;
     /// Writes a record that nothing reads, to learn that the store takes writes.
     fn probe_write(&self) -> Result<(), StoreError>;
+    /// The database behind the store, as `/readyz` names it.
+    fn engine(&self) -> &'static str;
 }
 
 /// Named byte objects (keys like `volumes/vol_….f32`, `jobs/job_…/image.png`). Every put

@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
 use crate::geometry::Affine;
+use crate::server::error::StoreError;
 use crate::volume::synthetic::SyntheticSpec;
 
 /// A job's life: queued → running → succeeded | failed | canceled (a restart puts
@@ -82,6 +83,69 @@ impl VolumeRecord {
     pub fn samples_key(id: &str) -> String {
         format!("volumes/{id}.f32")
     }
+
+    /// The record's text columns, as every store keeps them.
+    pub fn columns(&self) -> Result<VolumeColumns, StoreError> {
+        let id = &self.id;
+        Ok(VolumeColumns {
+            dims: json(id, &self.dims)?,
+            spacing: json(id, &self.spacing)?,
+            synthetic: match &self.source {
+                VolumeSource::Samples => None,
+                VolumeSource::Synthetic(spec) => Some(json(id, spec)?),
+            },
+            to_scanner: Some(json(id, &self.to_scanner)?),
+        })
+    }
+
+    /// The record of a stored row; a row that does not decode is corrupt. A missing
+    /// placement (a store written without it) is the identity.
+    pub fn from_columns(
+        id: String,
+        c: VolumeColumns,
+        bytes: i64,
+        created_ms: i64,
+    ) -> Result<VolumeRecord, StoreError> {
+        let source = match c.synthetic {
+            None => VolumeSource::Samples,
+            Some(json) => VolumeSource::Synthetic(
+                SyntheticSpec::from_json(&json).map_err(|e| corrupt(&id, e))?,
+            ),
+        };
+        Ok(VolumeRecord {
+            dims: serde_json::from_str(&c.dims).map_err(|e| corrupt(&id, e))?,
+            spacing: serde_json::from_str(&c.spacing).map_err(|e| corrupt(&id, e))?,
+            bytes: bytes.max(0) as u64,
+            source,
+            created_ms,
+            to_scanner: match c.to_scanner {
+                None => Affine::IDENTITY,
+                Some(json) => serde_json::from_str(&json).map_err(|e| corrupt(&id, e))?,
+            },
+            id,
+        })
+    }
+}
+
+/// A volume's columns kept as JSON text.
+pub struct VolumeColumns {
+    pub dims: String,
+    pub spacing: String,
+    pub synthetic: Option<String>,
+    pub to_scanner: Option<String>,
+}
+
+/// A field of record `id` as JSON text.
+fn json(id: &str, value: &impl Serialize) -> Result<String, StoreError> {
+    serde_json::to_string(value).map_err(|e| corrupt(id, e))
+}
+
+/// The error of a stored record that does not decode.
+pub fn corrupt(id: &str, problem: impl ToString) -> StoreError {
+    StoreError::Corrupt {
+        id: id.to_string(),
+        problem: problem.to_string(),
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -94,16 +158,28 @@ pub struct JobRecord {
     /// stats.json, once succeeded.
     pub stats: Option<String>,
     pub created_ms: i64,
+    /// The claim the job runs or ran under: 0 on a single machine, else the count of
+    /// claims so far in a shared database, whose run writes its results apart from the
+    /// others' (a node that lost its claim cannot touch the winner's files).
+    pub claim: u32,
 }
 
 impl JobRecord {
-    /// The blob of one of a job's result files.
-    pub fn result_key(id: &str, file: &str) -> String {
-        format!("jobs/{id}/{file}")
+    /// The blob of one of the job's result files, of its current claim.
+    pub fn result_key(&self, file: &str) -> String {
+        format!("{}/{file}", self.result_dir())
     }
 
-    /// Where all of a job's result files are.
-    pub fn result_dir(id: &str) -> String {
+    /// Where the result files of the job's current claim are.
+    pub fn result_dir(&self) -> String {
+        match self.claim {
+            0 => Self::results_of(&self.id),
+            c => format!("jobs/{}/c{c}", self.id),
+        }
+    }
+
+    /// Where every result file of job `id`, of any claim, is.
+    pub fn results_of(id: &str) -> String {
         format!("jobs/{id}")
     }
 }

@@ -7,10 +7,9 @@ use std::sync::{Mutex, MutexGuard};
 
 use rusqlite::{params, Connection, OptionalExtension, Row};
 
-use super::{JobRecord, JobStatus, Store, VolumeRecord, VolumeSource};
-use crate::geometry::Affine;
+use super::records::{corrupt, VolumeColumns};
+use super::{JobRecord, JobStatus, Store, VolumeRecord};
 use crate::server::error::StoreError;
-use crate::volume::synthetic::SyntheticSpec;
 
 pub struct SqliteStore {
     conn: Mutex<Connection>,
@@ -61,52 +60,18 @@ const VOLUME_COLUMNS: &str = "id, dims, spacing, bytes, synthetic, created_ms, t
 
 /// A volume record from a row of `VOLUME_COLUMNS`; a row that does not decode is corrupt.
 fn volume_from_row(row: &Row<'_>) -> rusqlite::Result<Result<VolumeRecord, StoreError>> {
-    let id: String = row.get(0)?;
-    let dims: String = row.get(1)?;
-    let spacing: String = row.get(2)?;
-    let bytes: i64 = row.get(3)?;
-    let synthetic: Option<String> = row.get(4)?;
-    let created_ms: i64 = row.get(5)?;
-    let to_scanner: Option<String> = row.get(6)?;
-    Ok(volume_record(
-        id, &dims, &spacing, bytes, synthetic, created_ms, to_scanner,
-    ))
-}
-
-fn volume_record(
-    id: String,
-    dims: &str,
-    spacing: &str,
-    bytes: i64,
-    synthetic: Option<String>,
-    created_ms: i64,
-    to_scanner: Option<String>,
-) -> Result<VolumeRecord, StoreError> {
-    let source = match synthetic {
-        None => VolumeSource::Samples,
-        Some(json) => {
-            VolumeSource::Synthetic(SyntheticSpec::from_json(&json).map_err(|e| corrupt(&id, e))?)
-        }
+    let columns = VolumeColumns {
+        dims: row.get(1)?,
+        spacing: row.get(2)?,
+        synthetic: row.get(4)?,
+        to_scanner: row.get(6)?,
     };
-    Ok(VolumeRecord {
-        dims: serde_json::from_str(dims).map_err(|e| corrupt(&id, e))?,
-        spacing: serde_json::from_str(spacing).map_err(|e| corrupt(&id, e))?,
-        bytes: bytes.max(0) as u64,
-        source,
-        created_ms,
-        to_scanner: match to_scanner {
-            None => Affine::IDENTITY,
-            Some(json) => serde_json::from_str(&json).map_err(|e| corrupt(&id, e))?,
-        },
-        id,
-    })
-}
-
-fn corrupt(id: &str, problem: impl ToString) -> StoreError {
-    StoreError::Corrupt {
-        id: id.to_string(),
-        problem: problem.to_string(),
-    }
+    Ok(VolumeRecord::from_columns(
+        row.get(0)?,
+        columns,
+        row.get(3)?,
+        row.get(5)?,
+    ))
 }
 
 /// A job row, its status checked.
@@ -123,6 +88,7 @@ fn job_from_row(row: &Row<'_>) -> rusqlite::Result<Result<JobRecord, StoreError>
         error: row.get(3)?,
         stats: row.get(4)?,
         created_ms: row.get(5)?,
+        claim: 0,
     }))
 }
 
@@ -156,15 +122,12 @@ impl SqliteStore {
 
 impl Store for SqliteStore {
     fn put_volume(&self, v: &VolumeRecord) -> Result<bool, StoreError> {
-        let synthetic = match &v.source {
-            VolumeSource::Samples => None,
-            VolumeSource::Synthetic(spec) => {
-                Some(serde_json::to_string(spec).map_err(|e| corrupt(&v.id, e))?)
-            }
-        };
-        let dims = serde_json::to_string(&v.dims).map_err(|e| corrupt(&v.id, e))?;
-        let spacing = serde_json::to_string(&v.spacing).map_err(|e| corrupt(&v.id, e))?;
-        let to_scanner = serde_json::to_string(&v.to_scanner).map_err(|e| corrupt(&v.id, e))?;
+        let VolumeColumns {
+            dims,
+            spacing,
+            synthetic,
+            to_scanner,
+        } = v.columns()?;
         let n = self.conn().execute(
             "INSERT OR IGNORE INTO volumes
                  (id, dims, spacing, bytes, synthetic, created_ms, to_scanner)
@@ -321,11 +284,16 @@ impl Store for SqliteStore {
         }
         Ok(counts)
     }
+
+    fn engine(&self) -> &'static str {
+        "sqlite"
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::Affine;
 
     #[test]
     fn a_store_written_without_scanner_placements_opens_with_identity_ones() {
