@@ -84,7 +84,8 @@ impl JobView {
             // Storing the results is still work: 1 means succeeded and nothing else.
             _ => live
                 .get(&job.id)
-                .map_or(0.0, |c| c.progress().min(UNFINISHED_MAX)),
+                .map_or(job.progress, |c| c.progress())
+                .min(UNFINISHED_MAX),
         };
         JobView {
             id: job.id.clone(),

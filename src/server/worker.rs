@@ -226,6 +226,7 @@ mod tests {
             stats: None,
             created_ms: 0,
             claim: 0,
+            progress: 0.0,
         };
         state.store.insert_job(&record, None).unwrap();
         state.queue.push(id.into()).unwrap();

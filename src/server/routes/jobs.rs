@@ -194,6 +194,7 @@ pub async fn submit_job(
             stats: None,
             created_ms: now_ms(),
             claim: 0,
+            progress: 0.0,
         };
         let _submitting = s.submit.lock().unwrap_or_else(|e| e.into_inner());
         if s.queue.len() >= s.config.queue_capacity {

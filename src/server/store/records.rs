@@ -162,6 +162,9 @@ pub struct JobRecord {
     /// claims so far in a shared database, whose run writes its results apart from the
     /// others' (a node that lost its claim cannot touch the winner's files).
     pub claim: u32,
+    /// How far the run had come when its holder last said (0..1): a node shows it for a
+    /// job another node runs.
+    pub progress: f64,
 }
 
 impl JobRecord {

@@ -89,6 +89,7 @@ fn job_from_row(row: &Row<'_>) -> rusqlite::Result<Result<JobRecord, StoreError>
         stats: row.get(4)?,
         created_ms: row.get(5)?,
         claim: 0,
+        progress: 0.0,
     }))
 }
 

@@ -18,7 +18,7 @@ use super::{JobRecord, JobStatus, Store, VolumeRecord};
 use crate::server::error::StoreError;
 
 const VOLUME_COLUMNS: &str = "id, dims, spacing, bytes, synthetic, created_ms, to_scanner";
-const JOB_COLUMNS: &str = "id, status, scene, error, stats, created_ms, claims";
+const JOB_COLUMNS: &str = "id, status, scene, error, stats, created_ms, claims, progress";
 
 pub struct PgStore {
     client: Arc<PgClient>,
@@ -63,6 +63,7 @@ pub(super) fn job_from_row(row: &Row) -> Result<JobRecord, StoreError> {
         stats: row.get(4),
         created_ms: row.get(5),
         claim: claims.max(0) as u32,
+        progress: row.get(7),
     })
 }
 

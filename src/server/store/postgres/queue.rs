@@ -90,7 +90,7 @@ impl PgQueue {
             .fetch_add(started.elapsed().as_nanos() as u64, Ordering::Relaxed);
         self.claims.fetch_add(1, Ordering::Relaxed);
         let job = job_from_row(&row)?;
-        let was: String = row.get(7);
+        let was: String = row.get(8);
         if was == JobStatus::Running.as_str() {
             self.lease_expiries.fetch_add(1, Ordering::Relaxed);
             tracing::info!(id = job.id, "claimed a job whose lease ran out");
