@@ -84,7 +84,8 @@ impl JobView {
             // Storing the results is still work: 1 means succeeded and nothing else.
             _ => live
                 .get(&job.id)
-                .map_or(0.0, |c| c.progress().min(UNFINISHED_MAX)),
+                .map_or(job.progress, |c| c.progress())
+                .min(UNFINISHED_MAX),
         };
         JobView {
             id: job.id.clone(),
@@ -118,4 +119,8 @@ pub struct JobList {
 pub struct Health {
     /// `ok`.
     pub status: String,
+    /// On `/readyz`: the database the records are in, `sqlite` (one machine) or
+    /// `postgresql` (shared by several nodes).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub database: Option<String>,
 }
