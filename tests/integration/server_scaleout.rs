@@ -140,6 +140,11 @@ fn png(addr: SocketAddr, job: &str) -> Vec<u8> {
 /// it names some, else the sum over the name's samples whatever their labels (a node may
 /// label its counters). Panics showing the metrics when there is no such sample.
 fn metric(addr: SocketAddr, series: &str) -> f64 {
+    metric_or(addr, series, None)
+}
+
+/// The same, with `absent` for a series the node has not written yet.
+fn metric_or(addr: SocketAddr, series: &str, absent: Option<f64>) -> f64 {
     let r = get(addr, "/metrics");
     assert_eq!(r.status, 200);
     let text = String::from_utf8_lossy(&r.body).to_string();
@@ -155,11 +160,16 @@ fn metric(addr: SocketAddr, series: &str) -> f64 {
             value.trim().parse::<f64>().ok()
         })
         .collect();
-    assert!(
-        !values.is_empty(),
-        "{addr}: no `{series}` in /metrics:\n{text}"
-    );
-    values.iter().sum()
+    match absent {
+        Some(value) if values.is_empty() => value,
+        _ => {
+            assert!(
+                !values.is_empty(),
+                "{addr}: no `{series}` in /metrics:\n{text}"
+            );
+            values.iter().sum()
+        }
+    }
 }
 
 fn metric_sum(nodes: &[&ServeProcess], series: &str) -> f64 {
@@ -184,8 +194,19 @@ fn paths_naming(dir: &Path, id: &str) -> Vec<PathBuf> {
     found
 }
 
-/// Jobs a node has run to success and stored (each finished run adds one).
-const RUNS_STORED: &str = "latticeray_stage_seconds_count{stage=\"total\"}";
+/// Jobs a node has run to success and stored (each finished run adds one); the series
+/// appears with the node's first success.
+fn runs_stored(addr: SocketAddr) -> f64 {
+    metric_or(
+        addr,
+        "latticeray_stage_seconds_count{stage=\"total\"}",
+        Some(0.0),
+    )
+}
+
+fn runs_stored_sum(nodes: &[&ServeProcess]) -> f64 {
+    nodes.iter().map(|n| runs_stored(n.addr)).sum()
+}
 
 /// Submits `count` jobs from `clients` threads at once: job k of client c goes to node
 /// (c + k) mod nodes and is scene (c + k) mod scenes. Returns (job id, scene index) pairs.
@@ -291,7 +312,7 @@ fn server_scaleout_three_nodes_run_60_jobs_each_once() {
         claims.iter().all(|&c| c >= 1.0),
         "a node claimed nothing: {claims:?}"
     );
-    assert_eq!(metric_sum(&all, RUNS_STORED), 60.0);
+    assert_eq!(runs_stored_sum(&all), 60.0);
     assert_eq!(metric_sum(&all, "latticeray_reruns_total"), 0.0);
     assert_eq!(metric_sum(&all, "latticeray_lease_expiries_total"), 0.0);
     for &addr in &addrs {
@@ -339,7 +360,7 @@ fn server_scaleout_a_killed_nodes_jobs_finish_elsewhere() {
         std::thread::sleep(Duration::from_millis(20));
         running = jobs_in(victim.addr, "running");
     }
-    let stored_by_victim = metric(victim.addr, RUNS_STORED);
+    let stored_by_victim = runs_stored(victim.addr);
     let survivors = [
         node(&pg, &data.0, "survivor-a", 2),
         node(&pg, &data.0, "survivor-b", 2),
@@ -374,7 +395,7 @@ fn server_scaleout_a_killed_nodes_jobs_finish_elsewhere() {
     );
     let reruns = metric_sum(&alive, "latticeray_reruns_total");
     assert!(reruns >= held_n, "{reruns} reruns, {held_n} jobs held");
-    let stored = metric_sum(&alive, RUNS_STORED);
+    let stored = runs_stored_sum(&alive);
     assert!(
         stored + stored_by_victim <= jobs.len() as f64,
         "{stored} runs stored by the survivors, {stored_by_victim} by the victim, {} jobs",
@@ -408,7 +429,7 @@ fn server_scaleout_simultaneous_claims_and_replays_take_one_job() {
     let all: Vec<&ServeProcess> = nodes.iter().collect();
     assert_eq!(metric_sum(&all, "latticeray_claims_total"), 48.0);
     assert_eq!(metric_sum(&all, "latticeray_reruns_total"), 0.0);
-    assert_eq!(metric_sum(&all, RUNS_STORED), 48.0);
+    assert_eq!(runs_stored_sum(&all), 48.0);
 
     // One key sent to both nodes, one after the other and at the same instant.
     let body = scenes[0].to_string();
@@ -504,7 +525,7 @@ fn server_scaleout_cancel_on_one_node_stops_the_job_on_another() {
     );
     let left = paths_naming(&data.0, &job);
     assert!(left.is_empty(), "a cancelled job's files: {left:?}");
-    assert_eq!(metric(b.addr, RUNS_STORED), 1.0, "only the next job stored");
+    assert_eq!(runs_stored(b.addr), 1.0, "only the next job stored");
 }
 
 #[test]

@@ -419,11 +419,16 @@ impl ServeProcess {
 
 impl Drop for ServeProcess {
     fn drop(&mut self) {
+        let exited = self.child.try_wait().ok().flatten();
         self.kill();
-        // A failing test shows what the server said last.
+        // A failing test shows what the server said last, and whether it had died.
         if std::thread::panicking() {
             let log = self.log();
-            eprintln!("--- the last log lines of the server on {}:", self.addr);
+            let state = exited.map_or("running".to_string(), |s| format!("exited, {s}"));
+            eprintln!(
+                "--- the server on {} ({state}), its last log lines:",
+                self.addr
+            );
             for line in &log[log.len().saturating_sub(20)..] {
                 eprintln!("{line}");
             }
