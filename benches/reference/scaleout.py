@@ -8,13 +8,15 @@ on its database and one shared --data directory and measures:
 
 - jobs/s: N small jobs (default 60, a few distinct scenes, 32x32 images) submitted from 6
   client threads, job k of client c to node (c + k) mod nodes, from the first submit to
-  the last success (polled every 20 ms);
+  the last success (polled every 20 ms); the median of --runs runs (default 3), each on
+  freshly started nodes, each checked to have claimed every job exactly once;
 - claim latency: the mean time of the nodes' successful claim queries,
   latticeray_claim_seconds_sum / latticeray_claim_seconds_count over all nodes;
 - recovery (2 nodes and more): a node started alone takes slow jobs; once it holds
   running ones, the others start and it is killed with SIGKILL; the figure is the time
-  from the kill until every job it held has succeeded on another node, with the lease
-  (--lease-s) that bounds it from below.
+  from the kill until every job it held has succeeded on another node (the lease running
+  out, then the job run again from its start), beside the lease (--lease-s) and the
+  number of jobs it held.
 
 The nodes share the machine's cores (and PostgreSQL's), so on a small machine more nodes
 add claimers, not compute. Stdlib only; needs PostgreSQL's server binaries
@@ -28,6 +30,7 @@ import os
 import queue
 import shutil
 import socket
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -278,6 +281,7 @@ def main():
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--jobs", type=int, default=60)
     ap.add_argument("--clients", type=int, default=6)
+    ap.add_argument("--runs", type=int, default=3, help="throughput runs per node count")
     ap.add_argument("--nodes", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--lease-s", type=int, default=2)
     ap.add_argument("--concurrent-jobs", type=int, default=2)
@@ -292,15 +296,22 @@ def main():
         print(f"{args.jobs} small jobs from {args.clients} clients, --concurrent-jobs "
               f"{args.concurrent_jobs} a node, --lease-s {args.lease_s}; the nodes share "
               f"{os.cpu_count()} cores with PostgreSQL and the clients")
-        print(f"{'nodes':>5s} {'jobs/s':>7s} {'claim ms':>8s} {'claims':>6s} "
+        print(f"{'nodes':>5s} {'jobs/s':>7s} {'claim ms':>8s} {'jobs':>6s} "
               f"{'recovery s':>10s} {'held':>4s} {'lease s':>7s}")
         for count in args.nodes:
-            t = throughput(args, pg, data, count)
-            if t["claims"] != t["jobs"]:
-                sys.exit(f"{t['claims']:.0f} claims for {t['jobs']} jobs")
-            rec, held = (float("nan"), 0) if count < 2 else recovery(args, pg, data, count)
-            print(f"{count:5d} {t['jobs_per_s']:7.1f} {t['claim_ms']:8.2f} "
-                  f"{t['claims']:6.0f} {rec:10.2f} {held:4d} {args.lease_s:7d}")
+            runs = [throughput(args, pg, data, count) for _ in range(args.runs)]
+            for t in runs:
+                if t["claims"] != t["jobs"]:
+                    sys.exit(f"{t['claims']:.0f} claims for {t['jobs']} jobs")
+            rate = statistics.median(t["jobs_per_s"] for t in runs)
+            claim_ms = statistics.median(t["claim_ms"] for t in runs)
+            if count < 2:
+                rec = f"{'-':>10s} {'-':>4s}"
+            else:
+                seconds, held = recovery(args, pg, data, count)
+                rec = f"{seconds:10.2f} {held:4d}"
+            print(f"{count:5d} {rate:7.1f} {claim_ms:8.2f} {args.jobs:6d} {rec} "
+                  f"{args.lease_s:7d}")
     finally:
         pg.close()
         shutil.rmtree(data, ignore_errors=True)
