@@ -157,7 +157,7 @@ fn open_shared(dir: &Path, db: &SharedDatabase) -> Result<Parts, ServerError> {
     let client = Arc::new(PgClient::new(&db.url, db.connections)?);
     let store = PgStore::open(client.clone(), db.node_id.clone())?;
     let blobs = FileBlobs::open_shared(dir.join("blobs"))?;
-    let queue = PgQueue::new(client, db.node_id.clone(), db.lease);
+    let queue = PgQueue::new(client, db.node_id.clone(), db.lease)?;
     tracing::info!(
         node = db.node_id,
         lease_s = db.lease.as_secs(),

@@ -30,6 +30,8 @@ pub struct PgQueue {
     node: String,
     lease: Duration,
     closed: AtomicBool,
+    /// Whether the last claim failed to reach the database.
+    unreachable: AtomicBool,
     /// Bumped by every notification; idle dispatchers wait on it.
     wake: Arc<(Mutex<u64>, Condvar)>,
     claims: AtomicU64,
@@ -40,21 +42,37 @@ pub struct PgQueue {
 
 impl PgQueue {
     /// The queue of node `node`, whose claims last `lease` unless renewed; starts the
-    /// listener for new jobs.
-    pub fn new(client: Arc<PgClient>, node: String, lease: Duration) -> PgQueue {
+    /// listener for new jobs. Jobs the node's previous process held (same node id) are
+    /// claimable at once: that process is gone.
+    pub fn new(
+        client: Arc<PgClient>,
+        node: String,
+        lease: Duration,
+    ) -> Result<PgQueue, StoreError> {
+        let released = client.run(async |db| {
+            db.execute(
+                "UPDATE jobs SET lease_until = now() WHERE status = 'running' AND node = $1",
+                &[&node],
+            )
+            .await
+        })?;
+        if released > 0 {
+            tracing::info!(released, "jobs this node held before its restart run again");
+        }
         let wake = Arc::new((Mutex::new(0), Condvar::new()));
         client.spawn(listen(client.config(), wake.clone()));
-        PgQueue {
+        Ok(PgQueue {
             client,
             node,
             lease,
             closed: AtomicBool::new(false),
+            unreachable: AtomicBool::new(false),
             wake,
             claims: AtomicU64::new(0),
             lease_expiries: AtomicU64::new(0),
             reruns: AtomicU64::new(0),
             claim_nanos: AtomicU64::new(0),
-        }
+        })
     }
 
     fn lease_s(&self) -> f64 {
@@ -165,13 +183,18 @@ impl JobQueue for PgQueue {
             if self.closed.load(Ordering::Relaxed) {
                 return None;
             }
-            match self.try_claim() {
-                Ok(Some(job)) => return Some(job),
-                Ok(None) => self.idle(),
-                Err(e) => {
-                    tracing::error!(error = %e, "cannot claim a job");
-                    self.idle();
+            let claimed = self.try_claim();
+            // An outage is logged once, when it starts, and once when it ends.
+            let failed = claimed.is_err();
+            if self.unreachable.swap(failed, Ordering::Relaxed) != failed {
+                match &claimed {
+                    Err(e) => tracing::error!(error = %e, "cannot claim jobs: retrying"),
+                    Ok(_) => tracing::info!("claiming jobs again"),
                 }
+            }
+            match claimed {
+                Ok(Some(job)) => return Some(job),
+                Ok(None) | Err(_) => self.idle(),
             }
         }
     }
