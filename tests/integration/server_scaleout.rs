@@ -313,6 +313,11 @@ fn server_scaleout_three_nodes_run_60_jobs_each_once() {
         "a node claimed nothing: {claims:?}"
     );
     assert_eq!(runs_stored_sum(&all), 60.0);
+    // The database's own count of each job's claims says the same.
+    assert_eq!(
+        pg.query("SELECT claims, status, count(*) FROM jobs GROUP BY 1, 2"),
+        "1|succeeded|60"
+    );
     assert_eq!(metric_sum(&all, "latticeray_reruns_total"), 0.0);
     assert_eq!(metric_sum(&all, "latticeray_lease_expiries_total"), 0.0);
     for &addr in &addrs {
@@ -402,6 +407,17 @@ fn server_scaleout_a_killed_nodes_jobs_finish_elsewhere() {
         jobs.len()
     );
     assert!(stored >= held_n, "{stored} runs stored by the survivors");
+    // In the database: claimed twice exactly the jobs the killed node held, once the rest.
+    for (job, _) in &jobs {
+        let claims = pg.query(&format!("SELECT claims FROM jobs WHERE id = '{job}'"));
+        let expected = if held.contains(job) { "2" } else { "1" };
+        assert_eq!(
+            claims,
+            expected,
+            "{job}: claims (held: {})",
+            held.contains(job)
+        );
+    }
 }
 
 #[test]

@@ -196,6 +196,31 @@ impl PgCluster {
         format!("postgres://{USER}@127.0.0.1:{}/postgres", self.port)
     }
 
+    /// The rows of `sql` run by psql on the default database, one line a row, columns
+    /// separated by `|`.
+    pub fn query(&self, sql: &str) -> String {
+        let out = Command::new(self.bin.join("psql"))
+            .args([
+                "-X",
+                "-A",
+                "-t",
+                "-v",
+                "ON_ERROR_STOP=1",
+                "-d",
+                &self.url(),
+                "-c",
+                sql,
+            ])
+            .output()
+            .expect("psql runs");
+        assert!(
+            out.status.success(),
+            "{}",
+            describe(&format!("psql -c {sql:?}"), &out)
+        );
+        String::from_utf8_lossy(&out.stdout).trim().to_string()
+    }
+
     /// Stops the cluster at once, as a crash would (`-m immediate`).
     pub fn stop(&mut self) {
         if !self.running {
