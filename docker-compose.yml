@@ -17,6 +17,9 @@ x-node: &node
     LATTICERAY_DATABASE_URL: postgres://latticeray:latticeray@postgres:5432/latticeray
     LATTICERAY_LEASE_S: "30"
     LATTICERAY_CONCURRENT_JOBS: "2"
+    # Per node, besides one listening connection; three nodes stay far below
+    # PostgreSQL's default max_connections of 100.
+    LATTICERAY_DATABASE_CONNECTIONS: "8"
     LATTICERAY_TOKEN: ${LATTICERAY_TOKEN:-}
   volumes:
     # Docker fills a new named volume from the image's /data, owned by its user 10001.
