@@ -77,7 +77,19 @@ impl ApiError {
 
 impl From<StoreError> for ApiError {
     fn from(e: StoreError) -> Self {
-        Self::internal(e.to_string())
+        match e {
+            // An outage passes: the client may retry.
+            StoreError::Unreachable(_) => {
+                let mut api = Self::new(
+                    StatusCode::SERVICE_UNAVAILABLE,
+                    "database_unavailable",
+                    e.to_string(),
+                );
+                api.retry_after = Some(1);
+                api
+            }
+            _ => Self::internal(e.to_string()),
+        }
     }
 }
 
@@ -108,9 +120,12 @@ impl IntoResponse for ApiError {
 pub enum StoreError {
     #[error("database: {0}")]
     Database(#[from] rusqlite::Error),
-    /// The shared database (PostgreSQL) failed or could not be reached.
+    /// The shared database (PostgreSQL) refused a query.
     #[error("shared database: {0}")]
     Shared(String),
+    /// The shared database cannot be reached now (down, or no connection free in time).
+    #[error("the shared database cannot be reached: {0}")]
+    Unreachable(String),
     /// `what` names the blob or directory, never a path of the server's file system.
     #[error("{what}: {source}")]
     Io {

@@ -44,8 +44,9 @@ impl Drop for Decoding<'_> {
 
 /// The gauges read when the metrics are asked for.
 pub struct Snapshot {
-    pub queue_depth: usize,
-    pub jobs: Vec<(JobStatus, u64)>,
+    /// None (and `jobs` None) when the store cannot be read: the gauges are left out.
+    pub queue_depth: Option<usize>,
+    pub jobs: Option<Vec<(JobStatus, u64)>>,
     pub cache_bytes: usize,
     pub cache_entries: usize,
     /// This node's claims, where the queue is shared.
@@ -109,7 +110,9 @@ impl Metrics {
         let mut out = String::new();
         let _ = writeln!(out, "# HELP latticeray_queue_depth Jobs waiting to run.");
         let _ = writeln!(out, "# TYPE latticeray_queue_depth gauge");
-        let _ = writeln!(out, "latticeray_queue_depth {}", s.queue_depth);
+        if let Some(depth) = s.queue_depth {
+            let _ = writeln!(out, "latticeray_queue_depth {depth}");
+        }
         let _ = writeln!(
             out,
             "# HELP latticeray_jobs_refused_total Jobs refused because the queue was full."
@@ -122,11 +125,12 @@ impl Metrics {
         );
         let _ = writeln!(out, "# HELP latticeray_jobs Jobs in the store by state.");
         let _ = writeln!(out, "# TYPE latticeray_jobs gauge");
-        for status in JobStatus::ALL {
+        for status in JobStatus::ALL.iter().filter(|_| s.jobs.is_some()) {
             let n = s
                 .jobs
                 .iter()
-                .find(|(st, _)| *st == status)
+                .flatten()
+                .find(|(st, _)| st == status)
                 .map_or(0, |(_, n)| *n);
             let _ = writeln!(out, "latticeray_jobs{{state=\"{}\"}} {n}", status.as_str());
         }

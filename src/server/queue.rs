@@ -63,7 +63,7 @@ pub trait JobQueue: Send + Sync {
     /// Drops a queued job (it was cancelled); true when it was there.
     fn remove(&self, id: &str) -> bool;
     /// Jobs waiting to run.
-    fn len(&self) -> usize;
+    fn len(&self) -> Result<usize, StoreError>;
     /// Wakes every waiting `claim` with None.
     fn close(&self);
     /// The claims this node made, where a shared queue hands them out.
@@ -175,8 +175,8 @@ impl JobQueue for LocalQueue {
         s.ids.len() != before
     }
 
-    fn len(&self) -> usize {
-        self.state().ids.len()
+    fn len(&self) -> Result<usize, StoreError> {
+        Ok(self.state().ids.len())
     }
 
     fn close(&self) {

@@ -197,7 +197,7 @@ pub async fn submit_job(
             progress: 0.0,
         };
         let _submitting = s.submit.lock().unwrap_or_else(|e| e.into_inner());
-        if s.queue.len() >= s.config.queue_capacity {
+        if s.queue.len()? >= s.config.queue_capacity {
             return Err(queue_full(s));
         }
         let (job, inserted) = s.store.insert_job(&record, key.as_deref())?;
@@ -224,14 +224,12 @@ pub async fn submit_job(
 }
 
 fn queue_full(state: &AppState) -> ApiError {
-    state.metrics.overload_refused(state.queue.len());
+    let queued = state.config.queue_capacity;
+    state.metrics.overload_refused(queued);
     let mut e = ApiError::new(
         StatusCode::SERVICE_UNAVAILABLE,
         "queue_full",
-        format!(
-            "{} jobs are waiting, the most this service queues; retry later",
-            state.queue.len()
-        ),
+        format!("{queued} jobs are waiting, the most this service queues; retry later"),
     );
     e.retry_after = Some(RETRY_AFTER_S);
     e

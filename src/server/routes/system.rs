@@ -64,8 +64,9 @@ pub async fn openapi_document() -> impl IntoResponse {
 pub async fn metrics(State(state): State<Arc<AppState>>) -> Result<impl IntoResponse, ApiError> {
     let text = blocking(&state, |s| {
         let snapshot = Snapshot {
-            queue_depth: s.queue.len(),
-            jobs: s.store.count_jobs()?,
+            // The node's own counters stay readable while the database is unreachable.
+            queue_depth: s.queue.len().ok(),
+            jobs: s.store.count_jobs().ok(),
             cache_bytes: s.cache.bytes(),
             cache_entries: s.cache.len(),
             claims: s.queue.claim_stats(),

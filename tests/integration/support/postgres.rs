@@ -2,8 +2,9 @@
 //! `pg_ctl` on a free local port with its socket in that directory, stopped and removed
 //! when dropped. initdb refuses to run as root, so as root the cluster belongs to the
 //! `postgres` user (Debian's package creates it) and its binaries run under `runuser`.
-//! With CI set a cluster that cannot start is a failure; without, the test is skipped with
-//! a line on stderr.
+//! A cluster that cannot start is a failure where PostgreSQL is installed or CI is set
+//! (`.ci/run` installs it); only on a machine without it is the test skipped, with a line
+//! on stderr.
 
 use std::net::TcpListener;
 use std::path::PathBuf;
@@ -76,12 +77,13 @@ fn describe(what: &str, output: &Output) -> String {
 
 impl PgCluster {
     /// A running cluster for the test `name`; None after a line on stderr when PostgreSQL
-    /// is missing or does not start and CI is not set. Panics with the reason in CI.
+    /// is not installed and CI is not set. Panics with the reason when it is installed (or
+    /// CI is set) and does not start.
     pub fn start(name: &str) -> Option<PgCluster> {
         match Self::try_start(name) {
             Ok(cluster) => Some(cluster),
-            Err(reason) if in_ci() => {
-                panic!("CI is set but PostgreSQL cannot start for {name}: {reason}")
+            Err(reason) if in_ci() || bindir().is_some() => {
+                panic!("PostgreSQL is installed or CI is set, but it cannot start for {name}: {reason}")
             }
             Err(reason) => {
                 eprintln!("{name}: skipped, PostgreSQL cannot start: {reason}");

@@ -21,10 +21,20 @@ pub struct PgClient {
     config: tokio_postgres::Config,
 }
 
-/// The store error of a failed query or connection. The message never holds the URL (it
-/// may carry a password).
+/// The store error of a failed set-up. The messages never hold the URL (it may carry a
+/// password).
 pub fn shared(e: impl std::fmt::Display) -> StoreError {
     StoreError::Shared(e.to_string())
+}
+
+/// The store error of a failed query: refused by the database, or not reaching it (the
+/// connection failed or closed: an outage).
+fn query_error(e: tokio_postgres::Error) -> StoreError {
+    if e.as_db_error().is_some() {
+        StoreError::Shared(e.to_string())
+    } else {
+        StoreError::Unreachable(e.to_string())
+    }
 }
 
 impl PgClient {
@@ -77,8 +87,12 @@ impl PgClient {
         query: impl AsyncFnOnce(&mut deadpool_postgres::Client) -> Result<T, tokio_postgres::Error>,
     ) -> Result<T, StoreError> {
         self.runtime().block_on(async {
-            let mut client = self.pool.get().await.map_err(shared)?;
-            query(&mut client).await.map_err(shared)
+            let mut client = self
+                .pool
+                .get()
+                .await
+                .map_err(|e| StoreError::Unreachable(e.to_string()))?;
+            query(&mut client).await.map_err(query_error)
         })
     }
 

@@ -119,14 +119,18 @@ impl PgQueue {
         Ok(Some(job))
     }
 
-    /// Waits for a notification or POLL, whichever comes first.
-    fn idle(&self) {
-        let (seen, ready) = &*self.wake;
-        let guard = seen.lock().unwrap_or_else(|e| e.into_inner());
-        let at = *guard;
+    /// The count of notifications so far.
+    fn notifications(&self) -> u64 {
+        *self.wake.0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Waits until a notification comes after the `seen`-th, or POLL passes.
+    fn idle(&self, seen: u64) {
+        let (count, ready) = &*self.wake;
+        let guard = count.lock().unwrap_or_else(|e| e.into_inner());
         let _ = ready
             .wait_timeout_while(guard, POLL, |now| {
-                *now == at && !self.closed.load(Ordering::Relaxed)
+                *now == seen && !self.closed.load(Ordering::Relaxed)
             })
             .unwrap_or_else(|e| e.into_inner());
     }
@@ -183,6 +187,8 @@ impl JobQueue for PgQueue {
             if self.closed.load(Ordering::Relaxed) {
                 return None;
             }
+            // Read before the claim: a job announced while the claim looks is not missed.
+            let seen = self.notifications();
             let claimed = self.try_claim();
             // An outage is logged once, when it starts, and once when it ends.
             let failed = claimed.is_err();
@@ -194,7 +200,7 @@ impl JobQueue for PgQueue {
             }
             match claimed {
                 Ok(Some(job)) => return Some(job),
-                Ok(None) | Err(_) => self.idle(),
+                Ok(None) | Err(_) => self.idle(seen),
             }
         }
     }
@@ -257,18 +263,12 @@ impl JobQueue for PgQueue {
         true
     }
 
-    fn len(&self) -> usize {
-        let depth = self.client.run(async |db| {
+    fn len(&self) -> Result<usize, StoreError> {
+        let row = self.client.run(async |db| {
             db.query_one("SELECT COUNT(*) FROM jobs WHERE status = 'queued'", &[])
                 .await
-        });
-        match depth {
-            Ok(row) => row.get::<_, i64>(0).max(0) as usize,
-            Err(e) => {
-                tracing::warn!(error = %e, "cannot count the queued jobs");
-                0
-            }
-        }
+        })?;
+        Ok(row.get::<_, i64>(0).max(0) as usize)
     }
 
     fn close(&self) {
