@@ -581,4 +581,16 @@ fn server_scaleout_readyz_reports_the_database() {
         down.message()
     );
     assert_eq!(get(n.addr, "/healthz").status, 200);
+    // An outage is the service's, and passes: 503 with a retry, not 500.
+    let jobs = get(n.addr, "/v1/jobs");
+    assert_eq!(jobs.status, 503, "{}", String::from_utf8_lossy(&jobs.body));
+    assert_eq!(jobs.error_code(), "database_unavailable");
+    let metrics = get(n.addr, "/metrics");
+    assert_eq!(
+        metrics.status,
+        200,
+        "{}",
+        String::from_utf8_lossy(&metrics.body)
+    );
+    assert!(String::from_utf8_lossy(&metrics.body).contains("latticeray_claims_total"));
 }
