@@ -174,6 +174,7 @@ fn execute_with(state: &AppState, pool: &rayon::ThreadPool, record: &JobRecord, 
         outcome.stats.as_deref(),
     ) {
         Ok(true) => {
+            remove_earlier_claims(state, record);
             tracing::info!(status = outcome.status.as_str(), error = ?outcome.error, "done")
         }
         Ok(false) => {
@@ -192,6 +193,20 @@ fn execute_with(state: &AppState, pool: &rayon::ThreadPool, record: &JobRecord, 
 fn remove_results(state: &AppState, job: &JobRecord) {
     if let Err(e) = state.blobs.delete(&job.result_dir()) {
         tracing::warn!(error = %e, "cannot remove the results of a job that did not succeed");
+    }
+}
+
+/// Removes what runs of `job` under earlier claims left (a node that died while writing
+/// them): the job's result is its latest claim's.
+fn remove_earlier_claims(state: &AppState, job: &JobRecord) {
+    for claim in 1..job.claim {
+        let earlier = JobRecord {
+            claim,
+            ..job.clone()
+        };
+        if let Err(e) = state.blobs.delete(&earlier.result_dir()) {
+            tracing::warn!(error = %e, claim, "cannot remove an earlier claim's results");
+        }
     }
 }
 
