@@ -125,14 +125,14 @@ impl Metrics {
         );
         let _ = writeln!(out, "# HELP latticeray_jobs Jobs in the store by state.");
         let _ = writeln!(out, "# TYPE latticeray_jobs gauge");
-        for status in JobStatus::ALL.iter().filter(|_| s.jobs.is_some()) {
-            let n = s
-                .jobs
-                .iter()
-                .flatten()
-                .find(|(st, _)| st == status)
-                .map_or(0, |(_, n)| *n);
-            let _ = writeln!(out, "latticeray_jobs{{state=\"{}\"}} {n}", status.as_str());
+        if let Some(jobs) = &s.jobs {
+            for status in JobStatus::ALL {
+                let n = jobs
+                    .iter()
+                    .find(|(st, _)| *st == status)
+                    .map_or(0, |(_, n)| *n);
+                let _ = writeln!(out, "latticeray_jobs{{state=\"{}\"}} {n}", status.as_str());
+            }
         }
         let _ = writeln!(
             out,

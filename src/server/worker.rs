@@ -200,11 +200,7 @@ fn remove_results(state: &AppState, job: &JobRecord) {
 /// them): the job's result is its latest claim's.
 fn remove_earlier_claims(state: &AppState, job: &JobRecord) {
     for claim in 1..job.claim {
-        let earlier = JobRecord {
-            claim,
-            ..job.clone()
-        };
-        if let Err(e) = state.blobs.delete(&earlier.result_dir()) {
+        if let Err(e) = state.blobs.delete(&JobRecord::claim_dir(&job.id, claim)) {
             tracing::warn!(error = %e, claim, "cannot remove an earlier claim's results");
         }
     }

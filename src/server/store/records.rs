@@ -175,14 +175,14 @@ impl JobRecord {
 
     /// Where the result files of the job's current claim are.
     pub fn result_dir(&self) -> String {
-        match self.claim {
-            0 => Self::results_of(&self.id),
-            c => format!("jobs/{}/c{c}", self.id),
-        }
+        Self::claim_dir(&self.id, self.claim)
     }
 
-    /// Where every result file of job `id`, of any claim, is.
-    pub fn results_of(id: &str) -> String {
-        format!("jobs/{id}")
+    /// Where the result files of job `id` under `claim` are.
+    pub fn claim_dir(id: &str, claim: u32) -> String {
+        match claim {
+            0 => format!("jobs/{id}"),
+            c => format!("jobs/{id}/c{c}"),
+        }
     }
 }

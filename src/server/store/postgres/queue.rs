@@ -29,6 +29,10 @@ pub struct PgQueue {
     client: Arc<PgClient>,
     node: String,
     lease: Duration,
+    /// The claim's query, made once: the oldest claimable job, locked so that no other
+    /// node's claim waits for it or takes it, becomes this node's (its columns as
+    /// `JOB_COLUMNS`, none of which `next` has, then its status before).
+    claim_sql: String,
     closed: AtomicBool,
     /// Whether the last claim failed to reach the database.
     unreachable: AtomicBool,
@@ -65,6 +69,16 @@ impl PgQueue {
             client,
             node,
             lease,
+            claim_sql: format!(
+                "WITH next AS (
+                     SELECT seq, status AS was FROM jobs
+                     WHERE status = 'queued' OR (status = 'running' AND lease_until < now())
+                     ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED)
+                 UPDATE jobs SET status = 'running', claims = claims + 1, node = $1,
+                     lease_until = now() + make_interval(secs => $2), progress = 0
+                 FROM next WHERE jobs.seq = next.seq
+                 RETURNING {JOB_COLUMNS}, next.was"
+            ),
             closed: AtomicBool::new(false),
             unreachable: AtomicBool::new(false),
             wake,
@@ -81,26 +95,11 @@ impl PgQueue {
 
     /// Claims the oldest claimable job for this node, if there is one.
     fn try_claim(&self) -> Result<Option<JobRecord>, StoreError> {
-        let sql = format!(
-            "WITH next AS (
-                 SELECT seq, status AS was FROM jobs
-                 WHERE status = 'queued' OR (status = 'running' AND lease_until < now())
-                 ORDER BY seq LIMIT 1 FOR UPDATE SKIP LOCKED)
-             UPDATE jobs SET status = 'running', claims = claims + 1, node = $1,
-                 lease_until = now() + make_interval(secs => $2), progress = 0
-             FROM next WHERE jobs.seq = next.seq
-             RETURNING {}, next.was",
-            JOB_COLUMNS
-                .split(", ")
-                .map(|c| format!("jobs.{c}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
         let started = Instant::now();
         let lease = self.lease_s();
         let row = self
             .client
-            .run(async |db| db.query_opt(&sql, &[&self.node, &lease]).await)?;
+            .run(async |db| db.query_opt(&self.claim_sql, &[&self.node, &lease]).await)?;
         let Some(row) = row else {
             return Ok(None);
         };
